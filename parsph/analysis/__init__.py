@@ -1,0 +1,1 @@
+"""Exact solutions and diagnostics used by tests, docs and ``parsph plot``."""

@@ -1,0 +1,106 @@
+"""The ``parsph`` command: run | check | info | scenes | bench | warmup."""
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+from parsph.errors import ParsphError
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="parsph", description="SPH with self-gravity on MPI ranks")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def scene_args(p, optional=False):
+        p.add_argument("scene", nargs="?" if optional else None, default=None,
+                       help="catalogue name (see 'parsph scenes') or path to a TOML file")
+        p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                       help="override a scene key (repeatable); TABLE=off removes a table")
+
+    p = sub.add_parser("run", help="run a scene (default: the built-in default scene)")
+    scene_args(p, optional=True)
+    p.add_argument("--out", default=None, help="output folder (default runs/<run.name>)")
+    p.add_argument("--quiet", action="store_true", help="no step lines or progress bar")
+    p = sub.add_parser("check", help="validate a scene and exit")
+    scene_args(p)
+    p = sub.add_parser("info", help="print the assembled pipeline of a scene")
+    scene_args(p, optional=True)
+    sub.add_parser("scenes", help="list the scene catalogue")
+    p = sub.add_parser("bench", help="time the standard benchmark cases")
+    p.add_argument("case", nargs="?", default="hydro_box", help="benchmark case (hydro_box)")
+    p.add_argument("--steps", type=int, default=5, help="timed steps (after one warm-up step)")
+    p.add_argument("--n", type=int, default=40, help="lattice points per axis (40: 64,000)")
+    p.add_argument("--json", default=None, help="also write the result as JSON to this file")
+    sub.add_parser("warmup", help="compile and cache the numba kernels")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from parsph.parallel.domain import abort_world, world
+
+    comm = world()
+    try:
+        return _dispatch(args, comm)
+    except ParsphError as exc:
+        if comm.Get_rank() == 0:
+            print(f"parsph: error: {exc}", file=sys.stderr, flush=True)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        return 130
+    except Exception:  # a bug or a failure on this rank alone: never leave the others hanging
+        traceback.print_exc()
+        sys.stderr.flush()
+        if comm.Get_size() > 1:
+            abort_world(1)
+        return 1
+
+
+def _dispatch(args, comm) -> int:
+    from parsph.scene import catalogue, load_scene, scene_description
+
+    if args.command == "scenes":
+        if comm.Get_rank() == 0:
+            for name, path in sorted(catalogue().items()):
+                print(f"{name:<20} {scene_description(path)}")
+        return 0
+    if args.command == "warmup":
+        from parsph.warmup import warmup
+
+        warmup(verbose=comm.Get_rank() == 0)
+        return 0
+    if args.command == "bench":
+        from parsph.bench import run_bench
+
+        run_bench(args.case, n=args.n, steps=args.steps, json_path=args.json, comm=comm)
+        return 0
+    scene = load_scene(args.scene, args.set)
+    if args.command == "check":
+        if comm.Get_rank() == 0:
+            print(f"{args.scene}: ok ({scene.run.name}, initial '{scene.initial_kind}')")
+        return 0
+    from parsph.engine import Simulation
+
+    if args.command == "info":
+        sim = Simulation(scene, comm=comm, quiet=True)
+        if comm.Get_rank() == 0:
+            print(format_pipeline(sim))
+        return 0
+    sim = Simulation(scene, comm=comm, out_dir=args.out, quiet=args.quiet)
+    sim.run()
+    return 0
+
+
+def format_pipeline(sim) -> str:
+    p = sim.pipeline()
+    lines = [f"scene '{sim.scene.run.name}': {sim.store.n} particles, dim {sim.scene.domain.dim}",
+             "effects:    " + ", ".join(p["effects"]),
+             "integrator: " + p["integrator"],
+             "fields:     " + ", ".join(p["fields"]),
+             "stages:"]
+    for stage, effect, writes in p["stages"]:
+        lines.append(f"  {stage:<11} {effect:<28} writes {', '.join(writes) or '-'}")
+    lines.append("exchanged per step: " + (", ".join(p["exchanged"]) or "-"))
+    lines.append("snapshot datasets:  " + ", ".join(p["outputs"]))
+    return "\n".join(lines)

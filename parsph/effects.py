@@ -1,0 +1,61 @@
+"""The effect interface and the assembly of a scene's pipeline.
+
+An effect is a small class chosen by a scene table. It declares the fields it
+allocates, what it reads, what each of its stages writes (the engine shares
+those values with the other ranks after the stage), and offers:
+
+* ``prepare(ctx)``   set options other stages may use (e.g. viscosity pair terms),
+* ``stages()``       {stage name: callable(ctx)}, run in ``STAGE_ORDER``,
+* ``timestep(ctx)``  its limit on the global time step (inf if none),
+* ``energies(ctx)``  its contributions to the energy diagnostics.
+
+Effects do not import each other; the engine orders their stages and the
+force context carries what one stage leaves for the next.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, ClassVar
+
+#: stages of one force evaluation, in execution order
+STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force")
+
+
+class Effect:
+    name: ClassVar[str] = ""
+    table: ClassVar[str] = ""
+    fields: tuple[str, ...] = ()
+    reads: tuple[str, ...] = ()
+    writes: dict[str, tuple[str, ...]] = {}
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+
+    def prepare(self, ctx) -> None:
+        """Called once per force evaluation before the stages."""
+
+    def stages(self) -> dict[str, Callable]:
+        return {}
+
+    def timestep(self, ctx) -> float:
+        return math.inf
+
+    def energies(self, ctx) -> dict[str, float]:
+        return {}
+
+
+def assemble(scene) -> list[Effect]:
+    """The effects a scene asks for, and nothing else."""
+    from parsph.physics.density import SPHDensity
+    from parsph.physics.eos import EquationOfState
+    from parsph.physics.hydro import PressureForce
+    from parsph.physics.viscosity import MonaghanGingold
+
+    effects: list[Effect] = []
+    if scene.hydro is not None:
+        effects.append(SPHDensity(scene))
+        effects.append(EquationOfState(scene))
+        effects.append(PressureForce(scene))
+    if scene.viscosity is not None:
+        effects.append(MonaghanGingold(scene))
+    return effects

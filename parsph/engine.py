@@ -1,0 +1,256 @@
+"""The step loop. It assembles the effects a scene asks for, allocates only
+their fields, runs their stages in order, shares what each stage wrote, picks
+the global time step, writes outputs and times every phase."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from parsph.effects import STAGE_ORDER, assemble
+from parsph.errors import RunError
+from parsph.ics import GENERATORS
+from parsph.integrate import make_integrator
+from parsph.integrate.timestep import cooling_dt, force_dt
+from parsph.parallel import Domain
+from parsph.particles import ParticleStore
+from parsph.timers import Timers
+from parsph.tree import build_tree, morton_keys, sort_order
+from parsph.units import Units
+
+BASE_FIELDS = ("pos", "vel", "mass", "id", "acc")
+
+#: the timer each stage is booked to
+STAGE_TIMER = {"smoothing": "smoothing", "neighbours": "neighbours", "density": "density",
+               "eos": "eos", "switches": "eos", "force": "force"}
+
+
+@dataclass
+class ForceContext:
+    """What one force evaluation's stages share."""
+
+    store: ParticleStore
+    domain: Domain
+    period: np.ndarray
+    targets: np.ndarray = None
+    tree: object = None
+    vel: np.ndarray = None  # velocities at the force time
+    u: np.ndarray = None  # internal energies at the force time
+    nbr_off: np.ndarray = None
+    nbr_idx: np.ndarray = None
+    kernel: int = 0
+    norm: float = 1.0
+    support: float = 2.0
+    viscosity: tuple | None = None
+    balsara: np.ndarray | None = None
+    h_valid: bool = False  # False until h has been set once (iterative h needs a start)
+    last_pairs: int = 0
+
+
+@dataclass
+class RunResult:
+    steps: int
+    t: float
+    wall: float
+    updates_per_second: float
+    dt_history: list = field(default_factory=list)
+
+
+class Simulation:
+    """One run of one scene on the ranks of ``comm``."""
+
+    def __init__(self, scene, comm=None, out_dir: str | Path | None = None,
+                 quiet: bool = False, store: ParticleStore | None = None) -> None:
+        from parsph.io.output import RunOutput
+
+        self.scene = scene
+        self.domain = Domain(comm)
+        self.timers = Timers()
+        self.effects = assemble(scene)
+        self.integrator = make_integrator(scene)
+        self.fields = self._declared_fields()
+        d = scene.domain
+        self.period = np.array([d.box_hi[k] - d.box_lo[k] if d.periodic[k] else 0.0
+                                for k in range(3)])
+        self.box_lo = np.array(d.box_lo, dtype=float)
+        self.store = store if store is not None else self._initial_store()
+        self.domain.decompose(self.store.n)
+        self.ctx = ForceContext(self.store, self.domain, self.period)
+        self.t = 0.0
+        self.step_count = 0
+        self.dt_next = 0.0
+        self.dt_history: list[float] = []
+        self.units = Units()
+        self.output = RunOutput(self, out_dir, quiet=quiet)
+
+    # ---- set-up ---------------------------------------------------------
+    def _declared_fields(self) -> list[str]:
+        names = list(BASE_FIELDS)
+        for e in self.effects:
+            names += [f for f in e.fields if f not in names]
+        if self.scene.energy_equation:
+            names += [f for f in self.integrator.fields if f not in names]
+        else:
+            names += [f for f in self.integrator.fields if f != "upred" and f not in names]
+        return names
+
+    def _initial_store(self) -> ParticleStore:
+        gen = GENERATORS[self.scene.initial_kind]
+        data = gen.generate(self.scene.initial, self.scene)
+        n = data["pos"].shape[0]
+        store = ParticleStore(n, self.fields)
+        for k, v in data.items():
+            store[k] = v
+        store["id"] = np.arange(n, dtype=np.int64)
+        self.wrap_periodic(store["pos"])
+        return store
+
+    def pipeline(self) -> dict:
+        """The assembled pipeline, for ``parsph info`` and the run log."""
+        stages = []
+        for stage in STAGE_ORDER:
+            for e in self.effects:
+                if stage in e.stages():
+                    stages.append((stage, e.name, e.writes.get(stage, ())))
+        return {
+            "effects": [e.name for e in self.effects],
+            "integrator": self.integrator.name,
+            "fields": list(self.fields),
+            "stages": stages,
+            "exchanged": [f for _, _, w in stages for f in w],
+            "outputs": self.output.datasets(),
+        }
+
+    # ---- geometry -------------------------------------------------------
+    def wrap_periodic(self, pos: np.ndarray) -> None:
+        for k in range(3):
+            if self.period[k] > 0:
+                pos[:, k] = self.box_lo[k] + np.mod(pos[:, k] - self.box_lo[k], self.period[k])
+
+    def _key_box(self) -> tuple[np.ndarray, float]:
+        """A cube every rank agrees on: the periodic box, or the bounding box."""
+        pos = self.store["pos"]
+        lo = np.array([self.domain.min(float(pos[:, k].min())) for k in range(3)])
+        hi = np.array([self.domain.max(float(pos[:, k].max())) for k in range(3)])
+        for k in range(3):
+            if self.period[k] > 0:
+                lo[k], hi[k] = self.box_lo[k], self.box_lo[k] + self.period[k]
+        size = float(np.max(hi - lo))
+        size = size * (1.0 + 1e-12) if size > 0 else 1.0
+        return lo, size
+
+    def sort_and_build(self) -> None:
+        """Canonical order (Morton key, id) and the tree topology of this step."""
+        with self.timers("tree"):
+            lo, size = self._key_box()
+            keys = morton_keys(self.store["pos"], lo, size)
+            order = sort_order(keys, self.store["id"])
+            self.store.permute(order)
+            self.keys = keys[order]
+            self.ctx.tree = build_tree(self.keys, self.store["pos"],
+                                       self.scene.hydro.leaf_size if self.scene.hydro else 8)
+            self.ctx.targets = self.domain.targets()
+
+    # ---- one force evaluation --------------------------------------------
+    def evaluate(self, vel: np.ndarray, u: np.ndarray | None) -> None:
+        """All stages at the current positions, with velocities (and u) at the force time."""
+        from parsph.tree.octree import _node_boxes
+
+        ctx = self.ctx
+        ctx.vel, ctx.u = vel, u
+        with self.timers("tree"):
+            t = ctx.tree
+            t.box_lo, t.box_hi = _node_boxes(t.start, t.end, t.next, t.leaf, self.store["pos"])
+        for e in self.effects:
+            e.prepare(ctx)
+        for stage in STAGE_ORDER:
+            for e in self.effects:
+                fn = e.stages().get(stage)
+                if fn is None:
+                    continue
+                with self.timers(STAGE_TIMER[stage]):
+                    fn(ctx)
+                with self.timers("exchange"):
+                    for name in e.writes.get(stage, ()):
+                        self.domain.share(self.store[name])
+        ctx.h_valid = True
+
+    # ---- time step ------------------------------------------------------
+    def timestep(self) -> float:
+        s, own, ip = self.store, self.domain.owned, self.scene.integrator
+        dts = [e.timestep(self.ctx) for e in self.effects]
+        if "h" in s:
+            dts.append(force_dt(s["h"][own], s["acc"][own], ip.force_factor))
+        if self.scene.energy_equation:
+            dts.append(cooling_dt(s["u"][own], s["du"][own], ip.energy_factor))
+        dt = self.domain.min(min(dts))
+        if ip.dt_max > 0:
+            dt = min(dt, ip.dt_max)
+        if self.dt_next > 0:
+            dt = min(dt, self.dt_next)
+        return dt
+
+    # ---- the run --------------------------------------------------------
+    def initialise(self) -> float:
+        """Sort, evaluate forces at t = 0 and write the first outputs; returns wall time."""
+        t0 = time.perf_counter()
+        self.sort_and_build()
+        self.evaluate(self.store["vel"], self.store["u"] if self.scene.energy_equation else None)
+        wall = time.perf_counter() - t0
+        self.output.start(first_eval_seconds=wall)
+        return wall
+
+    def step(self) -> float:
+        """One accepted step (Heun may retry); returns its dt."""
+        self.timers.start_step()
+        t_stop = self.output.next_stop(self.t)
+        while True:
+            dt = min(self.timestep(), t_stop - self.t)
+            if not dt >= self.scene.integrator.dt_min:
+                raise RunError(self.output.dt_collapse_message(dt))
+            self.sort_and_build()
+            accepted, suggestion = self.integrator.step(self, dt)
+            self.dt_next = suggestion
+            if accepted:
+                break
+        self.t = self.t + dt if t_stop - self.t - dt > 1e-12 * max(abs(t_stop), 1.0) else t_stop
+        self.step_count += 1
+        self.dt_history.append(dt)
+        self.check_finite()
+        return dt
+
+    def check_finite(self) -> None:
+        s, own = self.store, self.domain.owned
+        bad = None
+        for name in ("pos", "vel", "acc", "h", "rho", "u"):
+            if name in s:
+                arr = s[name][own]
+                ok = np.isfinite(arr) if arr.ndim == 1 else np.isfinite(arr).all(axis=1)
+                if not ok.all():
+                    i = int(np.flatnonzero(~ok)[0])
+                    bad = (name, int(s["id"][own][i]), int((~ok).sum()))
+                    break
+        if self.domain.any(bad is not None):
+            raise RunError(self.output.non_finite_message(bad))
+
+    def run(self) -> RunResult:
+        wall0 = time.perf_counter()
+        self.initialise()
+        rp = self.scene.run
+        n_updates = 0
+        try:
+            while self.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and self.step_count >= rp.max_steps):
+                step_t0 = time.perf_counter()
+                self.step()
+                n_updates += self.store.n * self.integrator.evaluations_per_step
+                self.output.after_step(time.perf_counter() - step_t0)
+        finally:
+            self.output.close()
+        wall = time.perf_counter() - wall0
+        steps_s = self.output.step_seconds
+        rate = n_updates / steps_s if steps_s > 0 else math.nan
+        self.output.summary(wall, rate)
+        return RunResult(self.step_count, self.t, wall, rate, list(self.dt_history))

@@ -1,0 +1,16 @@
+"""Initial-condition generators, selected by ``[initial] kind``.
+
+A generator is a class with a ``Params`` dataclass (its keys in ``[initial]``)
+and ``generate(params, scene) -> dict`` returning arrays ``pos`` (n, 3),
+``vel`` (n, 3), ``mass`` (n,) and, where the scene has an energy equation,
+``u`` (n,). Generators are deterministic for a given seed; particle IDs are
+assigned by the engine in generation order.
+"""
+from __future__ import annotations
+
+from parsph.ics.generators import CollidingStreams, Lattice, RandomSphere, Sedov, ShockTube
+
+GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams,
+                                  Lattice, RandomSphere)}
+
+__all__ = ["GENERATORS"]

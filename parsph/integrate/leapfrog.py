@@ -1,0 +1,36 @@
+"""Kick-drift-kick leapfrog. The force evaluation after the drift sees the
+velocities and internal energies *predicted* to the force time,
+v_pred = v_{n+1/2} + a_n dt/2 and u_pred = u_{n+1/2} + du_n dt/2, so that
+viscosity and du/dt are not evaluated with half-step values (which costs
+energy conservation at order dt^2, as GADGET notes)."""
+from __future__ import annotations
+
+
+class Leapfrog:
+    name = "leapfrog"
+    fields = ("vpred", "upred")
+    evaluations_per_step = 1
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+        self.energy = scene.energy_equation
+
+    def step(self, sim, dt: float) -> tuple[bool, float]:
+        """Advance by dt. Returns (accepted, suggested next dt or 0)."""
+        s = sim.store
+        v, a = s["vel"], s["acc"]
+        with sim.timers("integrate"):
+            v += 0.5 * dt * a
+            if self.energy:
+                s["u"] += 0.5 * dt * s["du"]
+            s["pos"] += dt * v
+            sim.wrap_periodic(s["pos"])
+            s["vpred"] = v + 0.5 * dt * a
+            if self.energy:
+                s["upred"] = s["u"] + 0.5 * dt * s["du"]
+        sim.evaluate(s["vpred"], s["upred"] if self.energy else None)
+        with sim.timers("integrate"):
+            v += 0.5 * dt * s["acc"]
+            if self.energy:
+                s["u"] += 0.5 * dt * s["du"]
+        return True, 0.0

@@ -1,0 +1,1 @@
+"""Snapshots, diagnostics and the run folder."""

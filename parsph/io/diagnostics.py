@@ -1,0 +1,27 @@
+"""Global conserved quantities, logged every step."""
+from __future__ import annotations
+
+import numpy as np
+
+COLUMNS = ("step", "t", "dt", "E_kin", "E_therm", "E_tot", "px", "py", "pz", "Lx", "Ly", "Lz",
+           "rho_max", "h_min", "wall")
+
+
+def conserved(sim) -> dict[str, float]:
+    """Energies, linear and angular momentum of all particles (global sums)."""
+    s, own, dom = sim.store, sim.domain.owned, sim.domain
+    m = s["mass"][own]
+    x = s["pos"][own]
+    v = s["vel"][own]
+    local = np.zeros(8)
+    local[0] = 0.5 * np.sum(m * np.einsum("ij,ij->i", v, v))
+    for e in sim.effects:
+        local[1] += e.energies(sim.ctx).get("thermal", 0.0)
+    local[2:5] = np.sum(m[:, None] * v, axis=0)
+    local[5:8] = np.sum(m[:, None] * np.cross(x, v), axis=0)
+    tot = dom.sum(local)
+    out = {"E_kin": tot[0], "E_therm": tot[1], "E_tot": tot[0] + tot[1],
+           "px": tot[2], "py": tot[3], "pz": tot[4], "Lx": tot[5], "Ly": tot[6], "Lz": tot[7]}
+    out["rho_max"] = dom.max(float(s["rho"][own].max(initial=0.0))) if "rho" in s else 0.0
+    out["h_min"] = dom.min(float(s["h"][own].min(initial=np.inf))) if "h" in s else 0.0
+    return out

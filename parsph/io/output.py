@@ -1,0 +1,168 @@
+"""The run folder and the run log: snapshots on a cadence, diagnostics.csv and
+timing.csv (a row per step), step lines, a progress bar, the closing summary."""
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+from parsph.errors import RunError
+from parsph.io.diagnostics import COLUMNS, conserved
+from parsph.io.snapshot import snapshot_fields, write_snapshot
+from parsph.timers import PHASES
+
+
+class RunOutput:
+    def __init__(self, sim, out_dir, quiet: bool = False) -> None:
+        self.sim = sim
+        self.root = sim.domain.is_root
+        self.quiet = quiet or not self.root
+        self.dir = Path(out_dir) if out_dir is not None else Path("runs") / sim.scene.run.name
+        self.snap_index = 0
+        self.next_time = 0.0
+        self.last_snap_step = -1
+        self._files = []
+        self._bar = None
+        self.step_seconds = 0.0
+
+    # ---- helpers --------------------------------------------------------
+    def log(self, text: str) -> None:
+        if self.quiet:
+            return
+        if self._bar is not None:
+            self._bar.write(text)
+        else:
+            print(text, flush=True)
+
+    def datasets(self) -> list[str]:
+        return [ds for _, ds in snapshot_fields(self.sim.fields)]
+
+    def _open_csv(self, name: str, header) -> csv.writer:
+        f = open(self.dir / name, "w", newline="")
+        self._files.append(f)
+        w = csv.writer(f)
+        w.writerow(header)
+        return w
+
+    # ---- lifecycle --------------------------------------------------------
+    def start(self, first_eval_seconds: float) -> None:
+        sim = self.sim
+        if self.root:
+            try:
+                self.dir.mkdir(parents=True, exist_ok=True)
+                (self.dir / "scene.json").write_text(_json(sim.scene.source))
+            except OSError as exc:
+                raise RunError(f"cannot create the output folder '{self.dir}': "
+                               f"{exc.strerror}") from None
+            self.diag = self._open_csv("diagnostics.csv", COLUMNS)
+            self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
+        sim.domain.bcast(None)  # the folder exists before anyone writes into it
+        p = sim.pipeline()
+        self.log(f"parsph: scene '{sim.scene.run.name}', {sim.store.n} particles, "
+                 f"{sim.domain.size} rank(s), dim {sim.scene.domain.dim}, output in {self.dir}")
+        self.log("  effects: " + ", ".join(p["effects"]) + f"; integrator {p['integrator']}")
+        self.log(f"  first force evaluation {first_eval_seconds:.2f} s "
+                 "(includes numba compilation unless cached)")
+        rp = sim.scene.run
+        self.next_time = rp.output_every if rp.output_every > 0 else rp.t_end
+        self._diagnostics_row(0.0)
+        if rp.snapshots:
+            self._snapshot()
+        if not self.quiet:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=rp.t_end, unit="t", delay=3.0, disable=None, file=sys.stderr,
+                             bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]")
+
+    def next_stop(self, t: float) -> float:
+        return min(self.sim.scene.run.t_end, self.next_time) if self.next_time > t else \
+            self.sim.scene.run.t_end
+
+    def after_step(self, step_seconds: float) -> None:
+        sim, rp = self.sim, self.sim.scene.run
+        self.step_seconds += step_seconds
+        with sim.timers("diagnostics"):
+            self._diagnostics_row(sim.dt_history[-1])
+        if self.root:
+            st = sim.timers.step
+            self.timing.writerow([sim.step_count, f"{sim.t:.10g}", f"{sim.dt_history[-1]:.6g}",
+                                  f"{step_seconds:.6f}"] + [f"{st.get(p, 0.0):.6f}" for p in PHASES])
+        if sim.step_count % rp.log_every == 0:
+            st = sim.timers.step
+            top = sorted(((v, k) for k, v in st.items() if v > 0), reverse=True)[:4]
+            phases = " ".join(f"{k} {100 * v / max(step_seconds, 1e-12):.0f}%" for v, k in top)
+            self.log(f"step {sim.step_count:6d}  t {sim.t:.6g}  dt {sim.dt_history[-1]:.3e}  "
+                     f"{step_seconds * 1e3:8.1f} ms  | {phases}")
+        if self._bar is not None:
+            self._bar.update(sim.t - self._bar.n)
+        hit_time = sim.t >= self.next_time * (1 - 1e-12) and self.next_time <= rp.t_end
+        hit_step = rp.output_every_steps and sim.step_count % rp.output_every_steps == 0
+        if hit_time:
+            while self.next_time <= sim.t * (1 + 1e-12):
+                self.next_time = self.next_time + rp.output_every if rp.output_every > 0 \
+                    else math.inf
+        if rp.snapshots and (hit_time or hit_step):
+            self._snapshot()
+
+    def close(self) -> None:
+        sim = self.sim
+        if sim.scene.run.snapshots and self.last_snap_step != sim.step_count:
+            self._snapshot()
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        for f in self._files:
+            f.close()
+        self._files = []
+
+    def summary(self, wall: float, rate: float) -> None:
+        sim = self.sim
+        steps = max(sim.step_count, 1)
+        self.log(f"done: {sim.step_count} steps to t = {sim.t:.6g} in {wall:.2f} s; "
+                 f"{rate:,.0f} particle updates/s (steps only)")
+        self.log(f"  {'phase':<12}{'total s':>10}{'share':>8}{'ms/step':>10}")
+        for phase, tot, share in sim.timers.summary_rows(wall):
+            self.log(f"  {phase:<12}{tot:>10.3f}{share:>7.1f}%{1e3 * tot / steps:>10.2f}")
+
+    # ---- outputs --------------------------------------------------------
+    def _snapshot(self) -> None:
+        sim = self.sim
+        with sim.timers("io"):
+            path = self.dir / f"snap_{self.snap_index:04d}.h5"
+            try:
+                write_snapshot(path, sim)
+            except OSError as exc:
+                raise RunError(f"writing snapshot {path} failed: {exc}") from None
+            self.snap_index += 1
+            self.last_snap_step = sim.step_count
+
+    def _diagnostics_row(self, dt: float) -> None:
+        sim = self.sim
+        c = conserved(sim)
+        self.last = c
+        if self.root:
+            row = {"step": sim.step_count, "t": sim.t, "dt": dt, "wall": self.step_seconds, **c}
+            self.diag.writerow([f"{row[k]:.16g}" if isinstance(row[k], float) else row[k]
+                                for k in COLUMNS])
+
+    # ---- diagnoses ------------------------------------------------------
+    def dt_collapse_message(self, dt: float) -> str:
+        sim = self.sim
+        return (f"the time step collapsed to {dt:.3e} (floor integrator.dt_min = "
+                f"{sim.scene.integrator.dt_min:.3e}) at step {sim.step_count}, t = {sim.t:.6g}; "
+                f"the smallest smoothing length is {self.last.get('h_min', 0):.3e} and the "
+                f"largest density {self.last.get('rho_max', 0):.3e}")
+
+    def non_finite_message(self, bad) -> str:
+        sim = self.sim
+        where = (f"field '{bad[0]}' of {bad[2]} particle(s), first ID {bad[1]}" if bad
+                 else "another rank's particles")
+        return (f"non-finite values at step {sim.step_count}, t = {sim.t:.6g}: {where}; "
+                f"last dt {sim.dt_history[-1] if sim.dt_history else 0:.3e}")
+
+
+def _json(obj) -> str:
+    import json
+
+    return json.dumps(obj, indent=2, sort_keys=True) + "\n"

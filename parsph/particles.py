@@ -1,0 +1,77 @@
+"""ParticleStore: a struct of arrays whose fields are declared by the active effects.
+
+Only declared fields exist: an effect that is off allocates nothing. Every
+field is described once in ``FIELDS`` (shape per particle, dtype, snapshot
+dataset name, meaning) so snapshots, checkpoints and ``parsph info`` agree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    tail: tuple[int, ...]
+    dtype: type
+    dataset: str | None  # snapshot dataset under /PartType0, None: not written
+    doc: str
+
+
+FIELDS: dict[str, FieldSpec] = {
+    "pos": FieldSpec((3,), np.float64, "Coordinates", "position"),
+    "vel": FieldSpec((3,), np.float64, "Velocities", "velocity"),
+    "mass": FieldSpec((), np.float64, "Masses", "particle mass"),
+    "id": FieldSpec((), np.int64, "ParticleIDs", "unique particle ID"),
+    "acc": FieldSpec((3,), np.float64, "Accelerations", "total acceleration"),
+    "h": FieldSpec((), np.float64, "SmoothingLength", "smoothing length"),
+    "rho": FieldSpec((), np.float64, "Density", "SPH density"),
+    "P": FieldSpec((), np.float64, "Pressure", "pressure"),
+    "cs": FieldSpec((), np.float64, "SoundSpeed", "sound speed"),
+    "prho2": FieldSpec((), np.float64, None, "P / rho^2, scratch of the force loop"),
+    "u": FieldSpec((), np.float64, "InternalEnergy", "specific internal energy"),
+    "du": FieldSpec((), np.float64, "InternalEnergyRate", "du/dt"),
+    "mumax": FieldSpec((), np.float64, None, "max_j |mu_ij| of the viscous time step"),
+    "divv": FieldSpec((), np.float64, "VelocityDivergence", "div v"),
+    "curlv": FieldSpec((), np.float64, "VelocityCurl", "|curl v|"),
+    "balsara": FieldSpec((), np.float64, "BalsaraSwitch", "Balsara switch f"),
+    "vpred": FieldSpec((3,), np.float64, None, "velocity predicted to the force time"),
+    "upred": FieldSpec((), np.float64, None, "u predicted to the force time"),
+}
+
+
+class ParticleStore:
+    """Arrays of one set of particles, all of the same length, kept in one order."""
+
+    def __init__(self, n: int, names: list[str] | tuple[str, ...]) -> None:
+        self.n = n
+        self._arrays: dict[str, np.ndarray] = {}
+        for name in names:
+            spec = FIELDS[name]
+            self._arrays[name] = np.zeros((n,) + spec.tail, dtype=spec.dtype)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self._arrays[name]
+        except KeyError:
+            raise KeyError(f"field '{name}' is not allocated: no active effect declares it") from None
+
+    def __setitem__(self, name: str, value: np.ndarray) -> None:
+        arr = self[name]
+        arr[...] = value
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._arrays
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._arrays)
+
+    def permute(self, order: np.ndarray) -> None:
+        """Reorder every field by the permutation ``order``."""
+        for name, arr in self._arrays.items():
+            self._arrays[name] = arr[order]
+
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self._arrays.values())

@@ -1,0 +1,1 @@
+"""Physics effects, one module each. See :mod:`parsph.effects` for the interface."""

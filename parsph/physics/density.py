@@ -1,0 +1,135 @@
+"""SPH density with the pair-mean smoothing length (thesis eq. 2.2 with h_ij):
+
+    rho_i = sum_j m_j W(r_ij, h_ij),  h_ij = (h_i + h_j) / 2,  self term included.
+
+When a switch needs them (Balsara), the same loop also gives
+    (div v)_i  = (1/rho_i) sum_j m_j (v_j - v_i) . grad_i W_ij
+    (curl v)_i = (1/rho_i) sum_j m_j (v_i - v_j) x grad_i W_ij
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from parsph.kernels import kernel_dw, kernel_w
+from parsph.tree.octree import min_image
+
+
+@njit(cache=True)
+def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho, divv, curlv):
+    """rho[t] for particle targets[t], summed along its neighbour list (canonical order).
+
+    ``vel`` None: density only (the div/curl terms are compiled out)."""
+    for t in range(targets.size):
+        i = targets[t]
+        s = 0.0
+        dv = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        for n in range(off[t], off[t + 1]):
+            j = idx[n]
+            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            hij = 0.5 * (h[i] + h[j])
+            s += mass[j] * kernel_w(r, hij, dim, norm, kernel)
+            if vel is not None:
+                if r > 0.0:
+                    g = mass[j] * kernel_dw(r, hij, dim, norm, kernel) / r
+                    vx = vel[i, 0] - vel[j, 0]
+                    vy = vel[i, 1] - vel[j, 1]
+                    vz = vel[i, 2] - vel[j, 2]
+                    dv -= g * (vx * dx + vy * dy + vz * dz)
+                    cx += g * (vy * dz - vz * dy)
+                    cy += g * (vz * dx - vx * dz)
+                    cz += g * (vx * dy - vy * dx)
+        rho[t] = s
+        if vel is not None:
+            divv[t] = dv / s
+            curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / s
+
+
+class SPHDensity:
+    """Effect ``hydro.density``: smoothing lengths, neighbour lists and density."""
+
+    name = "hydro.density"
+    table = "hydro"
+    reads = ("pos", "mass")
+
+    def __init__(self, scene) -> None:
+        from parsph.kernels import KERNEL_CODES, SUPPORT, gaussian_h_factor, kernel_norm
+
+        self.scene = scene
+        p = scene.hydro
+        dim = scene.domain.dim
+        self.kernel = KERNEL_CODES[p.kernel]
+        self.norm = kernel_norm(self.kernel, dim)
+        self.support = SUPPORT[self.kernel]
+        # exact h is defined for the spline's support 2h; other kernels scale it
+        self.h_factor = 1.0 if p.kernel == "cubic" else gaussian_h_factor(dim)
+        self.divcurl = scene.viscosity is not None and scene.viscosity.balsara
+        extra = ("divv", "curlv") if self.divcurl else ()
+        self.fields = ("h", "rho") + extra
+        self.writes = {"smoothing": ("h",), "density": ("rho",) + extra}
+
+    def prepare(self, ctx) -> None:
+        ctx.kernel, ctx.norm, ctx.support = self.kernel, self.norm, self.support
+
+    def stages(self):
+        return {"smoothing": self.smoothing, "neighbours": self.neighbours,
+                "density": self.density}
+
+    def smoothing(self, ctx) -> None:
+        from parsph.physics.smoothing import exact_h, iterative_h
+
+        s, t, p = ctx.store, ctx.targets, self.scene.hydro
+        own = ctx.domain.owned
+        if p.h_method == "exact" or not ctx.h_valid:
+            s["h"][own] = exact_h(s["pos"], t, self.scene.n_neigh, ctx.tree, ctx.period,
+                                  self.h_factor, p.h_min)
+        else:
+            s["h"][own] = iterative_h(s["pos"], t, s["h"][own], self.scene.n_neigh,
+                                      self.scene.domain.dim, ctx.tree, ctx.period,
+                                      self.h_factor, p.h_min)
+
+    def neighbours(self, ctx) -> None:
+        from parsph.tree.search import neighbour_lists
+
+        s, tree = ctx.store, ctx.tree
+        h = s["h"]
+        _check_support(self.scene, ctx.period, self.support * float(h.max()))
+        tree.set_hmax(h)
+        cap = max(ctx.last_pairs, 64 * ctx.targets.size)
+        ctx.nbr_off, ctx.nbr_idx = neighbour_lists(
+            s["pos"], h, ctx.targets, self.support, tree.start, tree.end, tree.next, tree.leaf,
+            tree.box_lo, tree.box_hi, tree.hmax, ctx.period, cap)
+        ctx.last_pairs = int(ctx.nbr_idx.size * 1.1)
+
+    def density(self, ctx) -> None:
+        s = ctx.store
+        own = ctx.domain.owned
+        vel = ctx.vel if self.divcurl else None
+        divv = s["divv"][own] if self.divcurl else None
+        curlv = s["curlv"][own] if self.divcurl else None
+        density_sum(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], s["mass"], s["h"],
+                    ctx.period, self.scene.domain.dim, self.norm, self.kernel, vel,
+                    s["rho"][own], divv, curlv)
+
+    def timestep(self, ctx) -> float:
+        return np.inf
+
+    def energies(self, ctx) -> dict:
+        return {}
+
+
+def _check_support(scene, period, reach: float) -> None:
+    from parsph.errors import RunError
+
+    for k in range(3):
+        if period[k] > 0 and reach > 0.5 * period[k]:
+            raise RunError(f"a kernel support ({reach:.4g}) exceeds half the periodic box along "
+                           f"axis {k} ({period[k]:.4g}): use more particles or fewer neighbours")

@@ -1,0 +1,118 @@
+"""Symmetric SPH pressure force and energy equation (thesis eqs. 2.20-2.23):
+
+    dv_i/dt = - sum_j m_j (P_i/rho_i^2 + P_j/rho_j^2 + Pi_ij) grad_i W(r_ij, h_ij)
+    du_i/dt =   sum_j m_j (P_i/rho_i^2 + Pi_ij / 2) v_ij . grad_i W(r_ij, h_ij)
+
+One pair loop serves every combination of terms. Optional terms are passed as
+``None`` or as values: numba compiles a separate specialisation for each
+combination and prunes the branches of the ``None`` ones, so a scene without
+viscosity, or without an energy equation, runs a loop that has no instructions
+for them.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from parsph.kernels import kernel_dw
+from parsph.physics.viscosity import mg_viscosity
+from parsph.tree.octree import min_image
+
+
+@njit(cache=True)
+def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim, norm, kernel,
+                visc, balsara, acc, du, mumax):
+    """Accelerations acc[t] (and du[t], mumax[t]) of particle targets[t].
+
+    prho2 = P / rho^2 per particle. visc: None or (alpha, beta, eta2).
+    balsara: None or the per-particle switch f_i. du: None (no energy
+    equation) or the output array. mumax receives max_j |mu_ij| for the
+    viscous time-step criterion."""
+    for t in range(targets.size):
+        i = targets[t]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        dui = 0.0
+        mmax = 0.0
+        for n in range(off[t], off[t + 1]):
+            j = idx[n]
+            if j == i:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 == 0.0:
+                continue  # coincident particles: grad W vanishes by symmetry
+            r = math.sqrt(r2)
+            hij = 0.5 * (h[i] + h[j])
+            gw = kernel_dw(r, hij, dim, norm, kernel) / r  # grad_i W = gw * (dx, dy, dz)
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
+            vdotr = vx * dx + vy * dy + vz * dz
+            pi_ij = 0.0
+            if visc is not None:
+                if vdotr < 0.0:
+                    mu = hij * vdotr / (r2 + visc[2] * hij * hij)
+                    pi_ij = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]),
+                                         visc[0], visc[1])
+                    if balsara is not None:
+                        pi_ij *= 0.5 * (balsara[i] + balsara[j])
+                    mmax = max(mmax, -mu)
+            f = mass[j] * (prho2[i] + prho2[j] + pi_ij) * gw
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+            if du is not None:
+                dui += mass[j] * (prho2[i] + 0.5 * pi_ij) * gw * vdotr
+        acc[t, 0] = ax
+        acc[t, 1] = ay
+        acc[t, 2] = az
+        if du is not None:
+            du[t] = dui
+        mumax[t] = mmax
+
+
+class PressureForce:
+    """Effect ``hydro.pressure_force``: the fused pressure (+ viscosity) pair loop,
+    and the Courant time-step criterion."""
+
+    name = "hydro.pressure_force"
+    table = "hydro"
+    reads = ("pos", "vel", "mass", "h", "rho", "prho2", "cs")
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+        self.energy = scene.energy_equation
+        self.fields = ("acc", "mumax") + (("du",) if self.energy else ())
+        self.writes = {"force": ("acc",) + (("du",) if self.energy else ())}
+
+    def prepare(self, ctx) -> None:
+        pass
+
+    def stages(self):
+        return {"force": self.force}
+
+    def force(self, ctx) -> None:
+        s, own = ctx.store, ctx.domain.owned
+        du = s["du"][own] if self.energy else None
+        hydro_force(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], ctx.vel, s["mass"], s["h"],
+                    s["rho"], s["prho2"], s["cs"], ctx.period, self.scene.domain.dim, ctx.norm,
+                    ctx.kernel, ctx.viscosity, ctx.balsara, s["acc"][own], du, s["mumax"][own])
+
+    def timestep(self, ctx) -> float:
+        """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""
+        s, own = ctx.store, ctx.domain.owned
+        alpha, beta = (ctx.viscosity[0], ctx.viscosity[1]) if ctx.viscosity else (0.0, 0.0)
+        c = s["cs"][own]
+        signal = c + 1.2 * (alpha * c + beta * s["mumax"][own])
+        with np.errstate(divide="ignore"):
+            dt = np.where(signal > 0, s["h"][own] / signal, np.inf)
+        return self.scene.integrator.courant * float(dt.min(initial=np.inf))
+
+    def energies(self, ctx) -> dict:
+        return {}

@@ -1,0 +1,44 @@
+"""Smoothing lengths: the thesis's exact k-th-neighbour h, or the iterative update.
+
+exact:      h_i = d_NN(i) / 2 (cubic spline support 2h reaches exactly the
+            N_N-th nearest other particle). For the Gaussian kernel the
+            spline-equivalent h is converted by equating the kernels at the
+            origin (pi^(-1/6) in 3D), as the thesis does.
+iterative:  h_new = h_old (1 + (N_N / N_i)^(1/d)) / 2, with N_i the number of
+            other particles within 2 h_old: one update per step, so h lags
+            the flow (the effect the thesis warns about).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from parsph.tree.search import count_within, kth_neighbour_distance
+
+
+def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float) -> np.ndarray:
+    """Exact k-th-neighbour smoothing lengths of ``targets``."""
+    d = np.empty(targets.size)
+    kth_neighbour_distance(pos, targets, n_neigh, tree.start, tree.end, tree.next, tree.leaf,
+                           tree.box_lo, tree.box_hi, period, d)
+    return np.maximum(0.5 * h_factor * d, h_min)
+
+
+def iterative_h(pos, targets, h_old, n_neigh, dim, tree, period, h_factor: float,
+                h_min: float) -> np.ndarray:
+    """One iterative update h_new = h_old (1 + (N_N/N_i)^(1/d)) / 2 of ``targets``."""
+    counts = np.empty(targets.size, np.int64)
+    # neighbours counted inside the spline-equivalent support 2 h / h_factor
+    count_within(pos, targets, 2.0 * h_old / h_factor, tree.start, tree.end, tree.next, tree.leaf,
+                 tree.box_lo, tree.box_hi, period, counts)
+    return np.maximum(_iterate(h_old, counts, n_neigh, dim), h_min)
+
+
+@njit(cache=True)
+def _iterate(h_old, counts, n_neigh, dim):
+    out = np.empty(h_old.size)
+    for t in range(h_old.size):
+        # an empty kernel doubles h (the formula's limit is infinite growth)
+        ratio = 2.0 if counts[t] == 0 else (n_neigh / counts[t]) ** (1.0 / dim)
+        out[t] = h_old[t] * 0.5 * (1.0 + min(ratio, 3.0))
+    return out

@@ -1,0 +1,1 @@
+"""The scene catalogue (TOML files). ``parsph scenes`` lists them."""

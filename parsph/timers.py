@@ -1,0 +1,32 @@
+"""Wall-clock timers per phase, so every run shows where its time went."""
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+
+PHASES = ("tree", "smoothing", "neighbours", "density", "eos", "force", "exchange",
+          "integrate", "io", "diagnostics")
+
+
+class Timers:
+    def __init__(self) -> None:
+        self.total = {p: 0.0 for p in PHASES}
+        self.step = {p: 0.0 for p in PHASES}
+
+    @contextmanager
+    def __call__(self, phase: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            dt = time.perf_counter() - t0
+            self.total[phase] = self.total.get(phase, 0.0) + dt
+            self.step[phase] = self.step.get(phase, 0.0) + dt
+
+    def start_step(self) -> None:
+        self.step = {p: 0.0 for p in self.total}
+
+    def summary_rows(self, wall: float) -> list[tuple[str, float, float]]:
+        rows = [(p, t, 100.0 * t / wall if wall > 0 else 0.0) for p, t in self.total.items() if t > 0]
+        rows.sort(key=lambda r: -r[1])
+        return rows
