@@ -68,7 +68,9 @@ def _dispatch(args, comm) -> int:
     if args.command == "warmup":
         from parsph.warmup import warmup
 
-        warmup(verbose=comm.Get_rank() == 0)
+        from mpi4py import MPI
+
+        warmup(verbose=comm.Get_rank() == 0, comm=MPI.COMM_SELF)
         return 0
     if args.command == "bench":
         from parsph.bench import run_bench

@@ -47,7 +47,12 @@ class ForceContext:
     viscosity: tuple | None = None
     balsara: np.ndarray | None = None
     h_valid: bool = False  # False until h has been set once (iterative h needs a start)
-    last_pairs: int = 0
+    nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
+    cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
+
+    def grow_candidates(self) -> None:
+        """Double the per-leaf candidate buffer of the group walks."""
+        self.cand_buffer = np.empty(2 * self.cand_buffer.size, np.int64)
 
 
 @dataclass

@@ -89,25 +89,36 @@ class SPHDensity:
         s, t, p = ctx.store, ctx.targets, self.scene.hydro
         own = ctx.domain.owned
         if p.h_method == "exact" or not ctx.h_valid:
+            guess = s["h"][own] if ctx.h_valid else None
             s["h"][own] = exact_h(s["pos"], t, self.scene.n_neigh, ctx.tree, ctx.period,
-                                  self.h_factor, p.h_min)
+                                  self.h_factor, p.h_min, guess, ctx)
         else:
             s["h"][own] = iterative_h(s["pos"], t, s["h"][own], self.scene.n_neigh,
                                       self.scene.domain.dim, ctx.tree, ctx.period,
                                       self.h_factor, p.h_min)
 
     def neighbours(self, ctx) -> None:
-        from parsph.tree.search import neighbour_lists
+        from parsph.tree.search import group_neighbour_lists
 
         s, tree = ctx.store, ctx.tree
         h = s["h"]
         _check_support(self.scene, ctx.period, self.support * float(h.max()))
         tree.set_hmax(h)
-        cap = max(ctx.last_pairs, 64 * ctx.targets.size)
-        ctx.nbr_off, ctx.nbr_idx = neighbour_lists(
-            s["pos"], h, ctx.targets, self.support, tree.start, tree.end, tree.next, tree.leaf,
-            tree.box_lo, tree.box_hi, tree.hmax, ctx.period, cap)
-        ctx.last_pairs = int(ctx.nbr_idx.size * 1.1)
+        lo, hi = ctx.domain.lo, ctx.domain.hi
+        off = np.empty(hi - lo + 1, np.int64)
+        if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
+            ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
+        while True:
+            m = group_neighbour_lists(s["pos"], h, lo, hi, self.support, tree.start, tree.end,
+                                      tree.next, tree.leaf, tree.box_lo, tree.box_hi, tree.hmax,
+                                      ctx.period, off, ctx.nbr_buffer, ctx.cand_buffer)
+            if m >= 0:
+                break
+            if m == -1:
+                ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
+            else:
+                ctx.grow_candidates()
+        ctx.nbr_off, ctx.nbr_idx = off, ctx.nbr_buffer[:m]
 
     def density(self, ctx) -> None:
         s = ctx.store

@@ -13,14 +13,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from parsph.tree.search import count_within, kth_neighbour_distance
+from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
 
 
-def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float) -> np.ndarray:
-    """Exact k-th-neighbour smoothing lengths of ``targets``."""
+def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float,
+            h_guess: np.ndarray | None = None, ctx=None) -> np.ndarray:
+    """Exact k-th-neighbour smoothing lengths of ``targets``.
+
+    With ``h_guess`` (last step's h) the search starts from a radius a little
+    beyond the old kernel support, which is exact and much cheaper than the
+    heap search used on the first call."""
     d = np.empty(targets.size)
-    kth_neighbour_distance(pos, targets, n_neigh, tree.start, tree.end, tree.next, tree.leaf,
-                           tree.box_lo, tree.box_hi, period, d)
+    if h_guess is None:
+        kth_neighbour_distance(pos, targets, n_neigh, tree.start, tree.end, tree.next, tree.leaf,
+                               tree.box_lo, tree.box_hi, period, d)
+    else:
+        lo, hi = int(targets[0]), int(targets[-1]) + 1
+        while group_kth_distance(pos, lo, hi, n_neigh, 2.1 * h_guess / h_factor, tree.start,
+                                 tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi, period,
+                                 d, ctx.cand_buffer) < 0:
+            ctx.grow_candidates()
     return np.maximum(0.5 * h_factor * d, h_min)
 
 

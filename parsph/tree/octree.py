@@ -188,23 +188,44 @@ def _interval_gap(x: float, lo: float, hi: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def box_dist2(x, lo, hi, period) -> float:
-    """Squared distance from point x to the box [lo, hi], periodic where period > 0."""
+def box_dist2(x0, x1, x2, box_lo, box_hi, node, period) -> float:
+    """Squared distance from the point (x0, x1, x2) to the box of ``node``,
+    periodic where period > 0 (scalar arguments: no array views in hot walks)."""
     d2 = 0.0
     for k in range(3):
-        g = _interval_gap(x[k], lo[k], hi[k])
+        x = x0 if k == 0 else (x1 if k == 1 else x2)
+        lo = box_lo[node, k]
+        hi = box_hi[node, k]
+        g = _interval_gap(x, lo, hi)
         if g > 0.0 and period[k] > 0.0:
-            g = min(g, _interval_gap(x[k] + period[k], lo[k], hi[k]),
-                    _interval_gap(x[k] - period[k], lo[k], hi[k]))
+            g = min(g, _interval_gap(x + period[k], lo, hi), _interval_gap(x - period[k], lo, hi))
         d2 += g * g
     return d2
 
 
 @njit(cache=True, inline="always")
-def pair_dist2(pos, i, xj, period) -> float:
-    """Squared minimum-image distance between particle i and position xj."""
+def pair_dist2(pos, i, j, period) -> float:
+    """Squared minimum-image distance between particles i and j."""
+    dx = min_image(pos[i, 0] - pos[j, 0], period[0])
+    dy = min_image(pos[i, 1] - pos[j, 1], period[1])
+    dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+    return dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, inline="always")
+def _gap_periodic(alo, ahi, blo, bhi, period) -> float:
+    g = max(0.0, blo - ahi, alo - bhi)
+    if g > 0.0 and period > 0.0:
+        g = min(g, max(0.0, blo + period - ahi, alo - bhi - period),
+                max(0.0, blo - period - ahi, alo - bhi + period))
+    return g
+
+
+@njit(cache=True, inline="always")
+def box_box_dist2(box_lo, box_hi, a, b, period) -> float:
+    """Squared distance between the boxes of nodes a and b (periodic where period > 0)."""
     d2 = 0.0
     for k in range(3):
-        dx = min_image(pos[i, k] - xj[k], period[k])
-        d2 += dx * dx
+        g = _gap_periodic(box_lo[a, k], box_hi[a, k], box_lo[b, k], box_hi[b, k], period[k])
+        d2 += g * g
     return d2

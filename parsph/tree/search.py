@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from parsph.tree.octree import box_dist2, pair_dist2
+from parsph.tree.octree import box_box_dist2, box_dist2, pair_dist2
 
 
 @njit(cache=True, inline="always")
@@ -69,19 +69,19 @@ def kth_neighbour_distance(pos, targets, k, start, end, nxt, leaf, box_lo, box_h
         m = 0
         for j in range(wlo, whi):
             if j != i:
-                heap[m] = pair_dist2(pos, i, pos[j], period)
+                heap[m] = pair_dist2(pos, i, j, period)
                 m += 1
         _heapify(heap, kk)
-        xi = pos[i]
+        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
         node = 0
         while node < nn:
-            if box_dist2(xi, box_lo[node], box_hi[node], period) >= heap[0]:
+            if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= heap[0]:
                 node = nxt[node]
             elif leaf[node]:
                 for j in range(start[node], end[node]):
                     if j >= wlo and j < whi:
                         continue
-                    d2 = pair_dist2(pos, i, pos[j], period)
+                    d2 = pair_dist2(pos, i, j, period)
                     if d2 < heap[0]:
                         heap[0] = d2
                         _sift_down(heap, kk)
@@ -98,15 +98,15 @@ def count_within(pos, targets, radius, start, end, nxt, leaf, box_lo, box_hi, pe
     for t in range(targets.size):
         i = targets[t]
         r2 = radius[t] * radius[t]
-        xi = pos[i]
+        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
         c = 0
         node = 0
         while node < nn:
-            if box_dist2(xi, box_lo[node], box_hi[node], period) >= r2:
+            if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= r2:
                 node = nxt[node]
             elif leaf[node]:
                 for j in range(start[node], end[node]):
-                    if j != i and pair_dist2(pos, i, pos[j], period) < r2:
+                    if j != i and pair_dist2(pos, i, j, period) < r2:
                         c += 1
                 node = nxt[node]
             else:
@@ -115,41 +115,247 @@ def count_within(pos, targets, radius, start, end, nxt, leaf, box_lo, box_hi, pe
 
 
 @njit(cache=True)
+def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, box_lo, box_hi,
+                                 period, out):
+    """As :func:`kth_neighbour_distance`, starting from a radius guess per target
+    (last step's 2h): gather the candidates within the radius, and if there are
+    at least k, the k-th smallest is exact; otherwise widen and repeat.
+    Returns the number of targets that needed more than one pass."""
+    n = pos.shape[0]
+    kk = min(k, n - 1)
+    cap = max(8 * kk, 512)
+    buf = np.empty(cap)
+    nn = start.size
+    retries = 0
+    for t in range(targets.size):
+        i = targets[t]
+        if kk <= 0:
+            out[t] = 0.0
+            continue
+        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+        r = guess[t] if guess[t] > 0.0 else 1e-300
+        while True:
+            r2 = r * r
+            m = 0
+            node = 0
+            while node < nn and m < cap:
+                if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= r2:
+                    node = nxt[node]
+                elif leaf[node]:
+                    for j in range(start[node], end[node]):
+                        if j != i:
+                            d2 = pair_dist2(pos, i, j, period)
+                            if d2 < r2 and m < cap:
+                                buf[m] = d2
+                                m += 1
+                    node = nxt[node]
+                else:
+                    node += 1
+            if m >= cap:
+                r *= 0.75  # far too many candidates: shrink
+            elif m < kk:
+                r *= 1.3 if m > 0 else 2.0
+            else:
+                break
+            retries += 1
+        out[t] = np.sqrt(select_kth(buf, m, kk - 1))
+    return retries
+
+
+@njit(cache=True)
 def neighbour_lists(pos, h, targets, support, start, end, nxt, leaf, box_lo, box_hi, hmax, period,
-                    capacity):
+                    off, idx):
     """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2.
 
-    Returns (offsets, indices); offsets has targets.size + 1 entries. The pair
-    criterion uses the mean smoothing length h_ij, so the lists are
-    reciprocal: j is in i's list exactly when i is in j's.
+    Fills ``off`` (targets.size + 1) and ``idx``; returns the number of
+    entries, or -1 if ``idx`` is too small (the caller grows it and calls
+    again). The pair criterion uses the mean smoothing length h_ij, so the
+    lists are reciprocal: j is in i's list exactly when i is in j's.
     """
-    off = np.empty(targets.size + 1, np.int64)
-    idx = np.empty(max(capacity, 16), np.int64)
     nn = start.size
     half = 0.5 * support
+    cap = idx.size
     m = 0
     for t in range(targets.size):
         off[t] = m
         i = targets[t]
-        xi = pos[i]
+        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
         hi_ = h[i]
         node = 0
         while node < nn:
             reach = half * (hi_ + hmax[node])
-            if box_dist2(xi, box_lo[node], box_hi[node], period) >= reach * reach:
+            if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= reach * reach:
                 node = nxt[node]
             elif leaf[node]:
                 for j in range(start[node], end[node]):
                     rr = half * (hi_ + h[j])
-                    if pair_dist2(pos, i, pos[j], period) < rr * rr:
-                        if m == idx.size:
-                            grown = np.empty(2 * idx.size, np.int64)
-                            grown[:m] = idx[:m]
-                            idx = grown
+                    if pair_dist2(pos, i, j, period) < rr * rr:
+                        if m == cap:
+                            return -1
                         idx[m] = j
                         m += 1
                 node = nxt[node]
             else:
                 node += 1
     off[targets.size] = m
-    return off, idx[:m]
+    return m
+
+
+# ---- group walks: one tree walk per leaf, shared by the leaf's particles ----
+
+GROUP_SIZE = 32
+
+
+@njit(cache=True)
+def groups_of_range(leaf, start, end, nxt, lo, hi, group_size):
+    """The highest nodes with at most ``group_size`` particles (or leaves) that
+    overlap the particle range [lo, hi), in key order: the groups that share
+    one candidate gather."""
+    out = np.empty(leaf.size, np.int64)
+    m = 0
+    node = 0
+    while node < leaf.size:
+        if end[node] <= lo or start[node] >= hi:
+            node = nxt[node]
+        elif leaf[node] or end[node] - start[node] <= group_size:
+            out[m] = node
+            m += 1
+            node = nxt[node]
+        else:
+            node += 1
+    return out[:m]
+
+
+@njit(cache=True)
+def select_kth(buf, m, k):
+    """The k-th smallest (0-based) of buf[:m], by in-place quickselect (buf is scratch)."""
+    lo = 0
+    hi = m - 1
+    while hi > lo:
+        mid = (lo + hi) // 2
+        # median of three as pivot
+        a, b, c = buf[lo], buf[mid], buf[hi]
+        pivot = max(min(a, b), min(max(a, b), c))
+        i = lo
+        j = hi
+        while i <= j:
+            while buf[i] < pivot:
+                i += 1
+            while buf[j] > pivot:
+                j -= 1
+            if i <= j:
+                buf[i], buf[j] = buf[j], buf[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return buf[k]
+    return buf[k]
+
+
+@njit(cache=True, inline="always")
+def _gather(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, period, cand):
+    """Indices of the particles of every leaf whose box comes within
+    rfix + coef (hg + hmax[node]) of the group's box, in key order.
+    Returns the count, or -1 if ``cand`` is too small."""
+    nn = start.size
+    m = 0
+    node = 0
+    while node < nn:
+        reach = rfix + coef * (hg + hmax[node])
+        if box_box_dist2(box_lo, box_hi, group, node, period) >= reach * reach:
+            node = nxt[node]
+        elif leaf[node]:
+            for j in range(start[node], end[node]):
+                if m == cand.size:
+                    return -1
+                cand[m] = j
+                m += 1
+            node = nxt[node]
+        else:
+            node += 1
+    return m
+
+
+@njit(cache=True)
+def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
+                          period, off, idx, cand):
+    """As :func:`neighbour_lists` for the contiguous targets lo..hi-1, with one
+    gather per leaf. Returns the entry count, -1 if ``idx`` is full, -2 if
+    ``cand`` is full (the caller grows that buffer and calls again)."""
+    half = 0.5 * support
+    cap = idx.size
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    m = 0
+    for g in range(groups.size):
+        gnode = groups[g]
+        a = max(start[gnode], lo)
+        b = min(end[gnode], hi)
+        nc = _gather(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf, box_lo, box_hi,
+                     period, cand)
+        if nc < 0:
+            return -2
+        for i in range(a, b):
+            off[i - lo] = m
+            hi_ = h[i]
+            for c in range(nc):
+                j = cand[c]
+                rr = half * (hi_ + h[j])
+                if pair_dist2(pos, i, j, period) < rr * rr:
+                    if m == cap:
+                        return -1
+                    idx[m] = j
+                    m += 1
+    off[hi - lo] = m
+    return m
+
+
+@njit(cache=True)
+def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box_hi, period,
+                       out, cand):
+    """Exact k-th-neighbour distances of targets lo..hi-1 from radius guesses
+    (last step's kernel supports): one gather per leaf with the largest guess;
+    a particle with fewer than k candidates inside its own guess falls back to
+    the single-particle search. Returns -2 if ``cand`` is too small."""
+    n = pos.shape[0]
+    kk = min(k, n - 1)
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    buf = np.empty(cand.size)
+    one = np.empty(1, np.int64)
+    res = np.empty(1)
+    for g in range(groups.size):
+        gnode = groups[g]
+        a = max(start[gnode], lo)
+        b = min(end[gnode], hi)
+        if kk <= 0:
+            for i in range(a, b):
+                out[i - lo] = 0.0
+            continue
+        rg = 0.0
+        for i in range(a, b):
+            rg = max(rg, guess[i - lo])
+        nc = _gather(gnode, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf, box_lo, box_hi,
+                     period, cand)
+        if nc < 0:
+            return -2
+        for i in range(a, b):
+            r2 = guess[i - lo] * guess[i - lo]
+            m = 0
+            for c in range(nc):
+                j = cand[c]
+                if j != i:
+                    d2 = pair_dist2(pos, i, j, period)
+                    if d2 < r2:
+                        buf[m] = d2
+                        m += 1
+            if m >= kk:
+                out[i - lo] = np.sqrt(select_kth(buf, m, kk - 1))
+            else:
+                one[0] = i
+                kth_neighbour_distance_guess(pos, one, k, guess[i - lo:i - lo + 1], start, end,
+                                             nxt, leaf, box_lo, box_hi, period, res)
+                out[i - lo] = res[0]
+    return 0

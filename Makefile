@@ -1,0 +1,45 @@
+# parsph: two commands do all the set-up.
+#   make run    installs what is missing, then runs the built-in default scene on 2 ranks
+#   make test   installs what is missing, then runs every test (serial, then under mpirun)
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+NP ?= 2
+# mpirun as root needs OpenMPI's explicit consent; harmless for other users
+export OMPI_ALLOW_RUN_AS_ROOT := 1
+export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
+# OpenMPI: no busy polling on an oversubscribed node, no shared-memory warnings in containers
+MPIRUN ?= $(shell command -v mpirun.openmpi || command -v mpirun)
+MPIFLAGS ?= --oversubscribe --mca rmaps_base_oversubscribe 1
+TEST_TIMEOUT ?= 2400
+MPI_TEST_TIMEOUT ?= 900
+
+.PHONY: setup run test test-serial test-mpi warmup bench clean
+
+setup:
+	@bash tools/setup.sh
+
+warmup: setup
+	@$(VENV)/bin/parsph warmup
+
+run: setup warmup
+	$(MPIRUN) $(MPIFLAGS) -n $(NP) $(VENV)/bin/parsph run $(SCENE) --out runs/$(or $(SCENE),default)
+
+test: setup warmup test-serial test-mpi
+
+test-serial:
+	timeout $(TEST_TIMEOUT) $(PY) -m pytest -q
+
+test-mpi:
+	@for n in 2 3 4; do \
+	  echo "== pytest under mpirun -n $$n"; \
+	  timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n $$n $(PY) -m pytest -q --with-mpi \
+	    -m "mpi" -p no:cacheprovider tests/mpi || exit $$?; \
+	done
+
+bench: setup warmup
+	$(VENV)/bin/parsph bench
+
+clean:
+	rm -rf runs .pytest_cache
+	find . -name __pycache__ -prune -exec rm -rf {} +

@@ -1,0 +1,118 @@
+"""SPH hydrodynamics against exact solutions, and conservation.
+
+Shock radius of the Sedov blast: the SPH shock is smeared over a few h, and on
+a lattice it is not quite spherical, so the density peak lags the true shock
+by ~h. We measure the radius by a moment that both solutions share: the
+kinetic-energy-weighted mean radius, which for the similarity solution is
+f_KE = 0.9333 R_s (gamma = 5/3). R_s(SPH) = <r>_KE / f_KE.
+"""
+import numpy as np
+import pytest
+
+from conftest import by_id
+from parsph.analysis.riemann import sod
+from parsph.analysis.sedov import _profile, shock_radius
+
+
+def l1_errors(sim):
+    x = sim.store["pos"][:, 0]
+    rho_e, v_e, _ = sod(1.4).sample(x, sim.t)
+    inner = np.abs(x) < 0.5
+    return (np.mean(np.abs(sim.store["rho"] - rho_e)[inner]),
+            np.mean(np.abs(sim.store["vel"][:, 0] - v_e)[inner]))
+
+
+@pytest.mark.slow
+def test_sod_1d(run):
+    """512|64 equal-mass particles, N_N = 4: L1 of density and velocity below 0.01
+    (the mean over the particles with |x| < 0.5). Measured 0.0030 and 0.0071."""
+    sim = run("sod", ["run.output_every=0", "run.snapshots=false"])
+    assert sim.t == pytest.approx(0.2, abs=1e-14)
+    l1_rho, l1_v = l1_errors(sim)
+    assert l1_rho < 0.01 and l1_v < 0.01, (l1_rho, l1_v)
+
+
+@pytest.mark.slow
+def test_sod_1d_heun(run):
+    """The embedded Heun integrator gives the same accuracy (bound 0.01)."""
+    sim = run("sod", ["run.output_every=0", "run.snapshots=false", "integrator.kind=heun"])
+    l1_rho, l1_v = l1_errors(sim)
+    assert l1_rho < 0.01 and l1_v < 0.01, (l1_rho, l1_v)
+
+
+@pytest.mark.slow
+def test_sod_3d(run):
+    """3D tube, periodic y and z, lattices of 48|24 per unit length, N_N = 80.
+    Bound L1(rho) < 0.02 and L1(v) < 0.04 (measured 0.0149 and 0.0298): the
+    cubic lattice, not the 1D resolution, limits the 3D tube (docs/validation.md)."""
+    sim = run("sod3d", ["run.output_every=0", "run.snapshots=false"])
+    l1_rho, l1_v = l1_errors(sim)
+    assert l1_rho < 0.02 and l1_v < 0.04, (l1_rho, l1_v)
+
+
+@pytest.mark.slow
+def test_sedov_shock_radius_and_energy(run, tmp_path):
+    """24^3 lattice, E = 1, gamma = 5/3: shock radius within 3% of the
+    Sedov-Taylor value at t = 0.03 and 0.05; total energy to 1e-3."""
+    from parsph.io.snapshot import read_snapshot
+
+    sim = run("sedov", ["initial.n=24"])
+    xi, V, G, P, _ = _profile(5 / 3, 3)
+    w = G * (xi * V) ** 2 * xi**2
+    f_ke = np.trapezoid(w * xi, xi) / np.trapezoid(w, xi)
+    checked = 0
+    for snap in sorted(tmp_path.glob("snap_*.h5")):
+        d = read_snapshot(snap)
+        if not any(abs(d["Time"] - t) < 1e-12 for t in (0.03, 0.05)):
+            continue
+        r = np.linalg.norm(d["Coordinates"], axis=1)
+        kin = d["Masses"] * np.einsum("ij,ij->i", d["Velocities"], d["Velocities"])
+        r_shock = np.sum(kin * r) / np.sum(kin) / f_ke
+        exact = shock_radius(d["Time"], 1.0, 1.0, 5 / 3)
+        assert abs(r_shock / exact - 1) < 0.03, (d["Time"], r_shock, exact)
+        checked += 1
+    assert checked == 2
+    diag = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
+    drift = np.max(np.abs(diag["E_tot"] / diag["E_tot"][0] - 1))
+    assert drift < 1e-3, drift
+
+
+@pytest.mark.parametrize("sets", [
+    [],
+    ["integrator.kind=heun"],
+    ["viscosity.balsara=true"],
+    ["hydro.kernel=gaussian", "hydro.h_method=iterative"],
+])
+def test_momentum_conserved_to_round_off(run, tmp_path, sets):
+    """An isolated, rotating, randomly moving gas ball: linear momentum to 1e-12
+    of sum m|v| with every option; angular momentum to 1e-12 of sum m|r x v| with
+    the leapfrog (pair forces are central; Heun is not symplectic, so its angular
+    momentum error is truncation, bounded here at 1e-6)."""
+    sim = run("sphere", sets + ["run.max_steps=25", "run.snapshots=false"])
+    diag = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
+    m, x, v = sim.store["mass"], sim.store["pos"], sim.store["vel"]
+    p_scale = np.sum(m * np.linalg.norm(v, axis=1))
+    l_scale = np.sum(m * np.linalg.norm(np.cross(x, v), axis=1))
+    for c in ("px", "py", "pz"):
+        assert np.max(np.abs(diag[c] - diag[c][0])) < 1e-12 * p_scale, c
+    l_bound = 1e-6 if "integrator.kind=heun" in sets else 1e-12
+    for c in ("Lx", "Ly", "Lz"):
+        assert np.max(np.abs(diag[c] - diag[c][0])) < l_bound * l_scale, c
+    assert sim.step_count == 25
+
+
+@pytest.mark.slow
+def test_colliding_streams(run):
+    """Mach 10 head-on streams (thesis fig. 2.6): with Monaghan-Gingold viscosity
+    no particle crosses the mid-plane; without it the streams pass through each
+    other as if free (the wrong-side fraction approaches v t / L = 0.3)."""
+    def wrong_side(sim):
+        x = by_id(sim, "pos")[:, 0]
+        left = np.arange(x.size) < x.size // 2
+        overlap = np.quantile(x[left], 0.99) - np.quantile(x[~left], 0.01)
+        return np.mean((left & (x > 0)) | (~left & (x < 0))), overlap
+
+    frac, overlap = wrong_side(run("colliding_streams", ["run.snapshots=false"]))
+    assert frac < 0.005 and overlap < 0.01, (frac, overlap)
+    frac, overlap = wrong_side(run("colliding_streams", ["run.snapshots=false", "viscosity=off"]))
+    assert frac > 0.2 and overlap > 0.2, (frac, overlap)
