@@ -28,8 +28,8 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
 
     prho2 = P / rho^2 per particle. visc: None or (alpha, beta, eta2).
     balsara: None or the per-particle switch f_i. du: None (no energy
-    equation) or the output array. mumax receives max_j |mu_ij| for the
-    viscous time-step criterion."""
+    equation) or the output array. mumax: None (no viscosity) or the array
+    receiving max_j |mu_ij| for the viscous time-step criterion."""
     for t in range(targets.size):
         i = targets[t]
         ax = 0.0
@@ -74,7 +74,8 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
         acc[t, 2] = az
         if du is not None:
             du[t] = dui
-        mumax[t] = mmax
+        if mumax is not None:
+            mumax[t] = mmax
 
 
 class PressureForce:
@@ -88,7 +89,7 @@ class PressureForce:
     def __init__(self, scene) -> None:
         self.scene = scene
         self.energy = scene.energy_equation
-        self.fields = ("acc", "mumax") + (("du",) if self.energy else ())
+        self.fields = ("acc",) + (("du",) if self.energy else ())
         self.writes = {"force": ("acc",) + (("du",) if self.energy else ())}
 
     def prepare(self, ctx) -> None:
@@ -100,16 +101,19 @@ class PressureForce:
     def force(self, ctx) -> None:
         s, own = ctx.store, ctx.domain.owned
         du = s["du"][own] if self.energy else None
+        mumax = s["mumax"][own] if ctx.viscosity is not None else None
         hydro_force(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], ctx.vel, s["mass"], s["h"],
                     s["rho"], s["prho2"], s["cs"], ctx.period, self.scene.domain.dim, ctx.norm,
-                    ctx.kernel, ctx.viscosity, ctx.balsara, s["acc"][own], du, s["mumax"][own])
+                    ctx.kernel, ctx.viscosity, ctx.balsara, s["acc"][own], du, mumax)
 
     def timestep(self, ctx) -> float:
         """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""
         s, own = ctx.store, ctx.domain.owned
-        alpha, beta = (ctx.viscosity[0], ctx.viscosity[1]) if ctx.viscosity else (0.0, 0.0)
         c = s["cs"][own]
-        signal = c + 1.2 * (alpha * c + beta * s["mumax"][own])
+        signal = c
+        if ctx.viscosity is not None:
+            alpha, beta = ctx.viscosity[0], ctx.viscosity[1]
+            signal = c + 1.2 * (alpha * c + beta * s["mumax"][own])
         with np.errstate(divide="ignore"):
             dt = np.where(signal > 0, s["h"][own] / signal, np.inf)
         return self.scene.integrator.courant * float(dt.min(initial=np.inf))

@@ -28,7 +28,7 @@ def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float,
         kth_neighbour_distance(pos, targets, n_neigh, tree.start, tree.end, tree.next, tree.leaf,
                                tree.box_lo, tree.box_hi, period, d)
     else:
-        lo, hi = int(targets[0]), int(targets[-1]) + 1
+        lo, hi = ctx.domain.lo, ctx.domain.hi
         while group_kth_distance(pos, lo, hi, n_neigh, 2.1 * h_guess / h_factor, tree.start,
                                  tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi, period,
                                  d, ctx.cand_buffer) < 0:
