@@ -33,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=40, help="lattice points per axis (40: 64,000)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this file")
     sub.add_parser("warmup", help="compile and cache the numba kernels")
+    p = sub.add_parser("reference", help="print the scene reference (Markdown) from the code")
+    p.add_argument("--out", default=None, help="write it to this file instead")
     return ap
 
 
@@ -64,6 +66,17 @@ def _dispatch(args, comm) -> int:
         if comm.Get_rank() == 0:
             for name, path in sorted(catalogue().items()):
                 print(f"{name:<20} {scene_description(path)}")
+        return 0
+    if args.command == "reference":
+        from parsph.docgen import scene_reference
+
+        text = scene_reference()
+        if comm.Get_rank() == 0:
+            if args.out:
+                with open(args.out, "w") as f:
+                    f.write(text)
+            else:
+                print(text)
         return 0
     if args.command == "warmup":
         from parsph.warmup import warmup
