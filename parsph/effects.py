@@ -18,7 +18,7 @@ import math
 from typing import Callable, ClassVar
 
 #: stages of one force evaluation, in execution order
-STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force")
+STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force", "gravity")
 
 
 class Effect:
@@ -27,6 +27,8 @@ class Effect:
     fields: tuple[str, ...] = ()
     reads: tuple[str, ...] = ()
     writes: dict[str, tuple[str, ...]] = {}
+    #: fields the effect adds into (zeroed before the stages, shared after the last)
+    accumulates: tuple[str, ...] = ()
 
     def __init__(self, scene) -> None:
         self.scene = scene
@@ -36,6 +38,12 @@ class Effect:
 
     def stages(self) -> dict[str, Callable]:
         return {}
+
+    def start(self, ctx) -> None:
+        """Called once after the first force evaluation."""
+
+    def after_step(self, ctx, dt: float) -> None:
+        """Called after every accepted step."""
 
     def timestep(self, ctx) -> float:
         return math.inf
@@ -48,14 +56,20 @@ def assemble(scene) -> list[Effect]:
     """The effects a scene asks for, and nothing else."""
     from parsph.physics.density import SPHDensity
     from parsph.physics.eos import EquationOfState
+    from parsph.physics.gravity import SelfGravity
     from parsph.physics.hydro import PressureForce
+    from parsph.physics.smoothing import SmoothingLength
     from parsph.physics.viscosity import MonaghanGingold
 
     effects: list[Effect] = []
+    if scene.needs_h:
+        effects.append(SmoothingLength(scene))
     if scene.hydro is not None:
         effects.append(SPHDensity(scene))
         effects.append(EquationOfState(scene))
         effects.append(PressureForce(scene))
     if scene.viscosity is not None:
         effects.append(MonaghanGingold(scene))
+    if scene.gravity is not None:
+        effects.append(SelfGravity(scene))
     return effects

@@ -25,7 +25,7 @@ BASE_FIELDS = ("pos", "vel", "mass", "id", "acc")
 
 #: the timer each stage is booked to
 STAGE_TIMER = {"smoothing": "smoothing", "neighbours": "neighbours", "density": "density",
-               "eos": "eos", "switches": "eos", "force": "force"}
+               "eos": "eos", "switches": "eos", "force": "force", "gravity": "gravity"}
 
 
 @dataclass
@@ -125,7 +125,8 @@ class Simulation:
             "integrator": self.integrator.name,
             "fields": list(self.fields),
             "stages": stages,
-            "exchanged": [f for _, _, w in stages for f in w],
+            "exchanged": [f for _, _, w in stages for f in w]
+            + sorted({f for e in self.effects for f in getattr(e, "accumulates", ())}),
             "outputs": self.output.datasets(),
         }
 
@@ -157,6 +158,8 @@ class Simulation:
             self.keys = keys[order]
             self.ctx.tree = build_tree(self.keys, self.store["pos"],
                                        self.scene.hydro.leaf_size if self.scene.hydro else 8)
+            if self.scene.gravity is not None and not self.scene.needs_h:
+                self.ctx.tree.hmax[:] = 0.0
             self.ctx.targets = self.domain.targets()
 
     # ---- one force evaluation --------------------------------------------
@@ -169,6 +172,10 @@ class Simulation:
         with self.timers("tree"):
             t = ctx.tree
             t.box_lo, t.box_hi = _node_boxes(t.start, t.end, t.next, t.leaf, self.store["pos"])
+        accumulated = {f for e in self.effects for f in getattr(e, "accumulates", ())}
+        own = self.domain.owned
+        for name in accumulated:
+            self.store[name][own] = 0.0
         for e in self.effects:
             e.prepare(ctx)
         for stage in STAGE_ORDER:
@@ -181,6 +188,9 @@ class Simulation:
                 with self.timers("exchange"):
                     for name in e.writes.get(stage, ()):
                         self.domain.share(self.store[name])
+        with self.timers("exchange"):
+            for name in sorted(accumulated):
+                self.domain.share(self.store[name])
         ctx.h_valid = True
 
     # ---- time step ------------------------------------------------------
@@ -205,6 +215,8 @@ class Simulation:
         self.sort_and_build()
         self.evaluate(self.store["vel"], self.store["u"] if self.scene.energy_equation else None)
         wall = time.perf_counter() - t0
+        for e in self.effects:
+            e.start(self.ctx)
         self.output.start(first_eval_seconds=wall)
         return wall
 
@@ -224,6 +236,8 @@ class Simulation:
         self.t = self.t + dt if t_stop - self.t - dt > 1e-12 * max(abs(t_stop), 1.0) else t_stop
         self.step_count += 1
         self.dt_history.append(dt)
+        for e in self.effects:
+            e.after_step(self.ctx, dt)
         self.check_finite()
         return dt
 

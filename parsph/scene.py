@@ -92,6 +92,31 @@ class IntegratorParams:
                           unit="time", min=0.0)
 
 
+@dataclass(frozen=True)
+class GravityParams:
+    G: float = param(1.0, "gravitational constant in code units", min=0.0, min_exclusive=True)
+    method: str = param("tree", "Barnes-Hut tree, or direct summation (reference, small N)",
+                        choices=("tree", "direct"))
+    softening: str = param("kernel", "kernel: M4 particle-sphere (h_ij); plummer: epsilon; "
+                           "none: point masses", choices=("kernel", "plummer", "none"))
+    epsilon: float = param(0.01, "Plummer softening length", unit="length", min=0.0,
+                           min_exclusive=True)
+    h_grav: str = param("hydro", "gravitational h: the hydro h (floored by h_floor), or the "
+                        "constant h_const", choices=("hydro", "constant"))
+    h_const: float = param(0.05, "constant gravitational h (h_grav = 'constant')", unit="length",
+                           min=0.0, min_exclusive=True)
+    h_floor: float = param(0.0, "floor on the gravitational h", unit="length", min=0.0)
+    n_neigh: int = param(50, "neighbour number of the k-th-neighbour h when there is no [hydro]",
+                         min=1)
+    theta: float = param(0.5, "opening angle of the geometric criterion (size / d < theta)",
+                         min=0.0, max=2.0, min_exclusive=True)
+    criterion: str = param("geometric", "node opening: geometric, or relative (GADGET: "
+                           "G M l^2 / d^4 < alpha |a_old|)", choices=("geometric", "relative"))
+    alpha: float = param(0.0025, "tolerance of the relative criterion", min=0.0,
+                         min_exclusive=True)
+    quadrupole: bool = param(True, "add node quadrupoles to the monopoles")
+
+
 #: scene tables that map directly onto one parameter dataclass
 TABLES: dict[str, type] = {
     "run": RunParams,
@@ -100,8 +125,9 @@ TABLES: dict[str, type] = {
     "eos": EosParams,
     "viscosity": ViscosityParams,
     "integrator": IntegratorParams,
+    "gravity": GravityParams,
 }
-OPTIONAL_TABLES = ("hydro", "eos", "viscosity")
+OPTIONAL_TABLES = ("hydro", "eos", "viscosity", "gravity")
 ALL_TABLES = tuple(TABLES) + ("initial",)
 
 
@@ -115,13 +141,23 @@ class Scene:
     hydro: HydroParams | None = None
     eos: EosParams | None = None
     viscosity: ViscosityParams | None = None
+    gravity: GravityParams | None = None
     source: dict = dataclasses.field(default_factory=dict, compare=False)
 
     @property
     def n_neigh(self) -> int:
-        if self.hydro is None:
-            return 0
-        return self.hydro.n_neigh or {1: 5, 2: 20, 3: 50}[self.domain.dim]
+        if self.hydro is not None:
+            return self.hydro.n_neigh or {1: 5, 2: 20, 3: 50}[self.domain.dim]
+        if self.needs_h:
+            return self.gravity.n_neigh
+        return 0
+
+    @property
+    def needs_h(self) -> bool:
+        """Smoothing lengths are computed: for hydro, or for kernel-softened gravity."""
+        g = self.gravity
+        return self.hydro is not None or (g is not None and g.softening == "kernel"
+                                          and g.h_grav == "hydro")
 
     @property
     def energy_equation(self) -> bool:
@@ -227,7 +263,8 @@ def build_scene(raw: dict) -> Scene:
                   initial_kind=kind, initial=ic_params,
                   integrator=tables.get("integrator", IntegratorParams()),
                   hydro=tables.get("hydro"), eos=tables.get("eos"),
-                  viscosity=tables.get("viscosity"), source=copy.deepcopy(raw))
+                  viscosity=tables.get("viscosity"), gravity=tables.get("gravity"),
+                  source=copy.deepcopy(raw))
     _check_combination(scene)
     return scene
 
@@ -240,9 +277,16 @@ def _check_combination(s: Scene) -> None:
         raise SceneError("[eos] is set but [hydro] is not: add [hydro] or remove [eos]")
     if s.viscosity is not None and s.hydro is None:
         raise SceneError("[viscosity] needs [hydro]")
-    if s.hydro is None:
-        raise SceneError("nothing to compute: the scene switches on no force ([hydro])")
+    if s.hydro is None and s.gravity is None:
+        raise SceneError("nothing to compute: the scene switches on no force ([hydro], [gravity])")
     d = s.domain
+    if s.gravity is not None:
+        if d.dim != 3 or any(d.periodic):
+            raise SceneError("[gravity] needs domain.dim = 3 and open boundaries "
+                             "(periodic gravity is not implemented)")
+        if s.gravity.softening == "none" and s.integrator.dt_max <= 0:
+            raise SceneError("gravity.softening = 'none' has no length for the time step: "
+                             "set integrator.dt_max")
     for k in range(3):
         if d.periodic[k] and not d.box_lo[k] < d.box_hi[k]:
             raise SceneError(f"domain.box_hi[{k}] must exceed domain.box_lo[{k}] on a periodic axis")

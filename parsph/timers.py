@@ -4,7 +4,7 @@ from __future__ import annotations
 import time
 from contextlib import contextmanager
 
-PHASES = ("tree", "smoothing", "neighbours", "density", "eos", "force", "exchange",
+PHASES = ("tree", "smoothing", "neighbours", "density", "eos", "force", "gravity", "exchange",
           "integrate", "io", "diagnostics")
 
 

@@ -13,7 +13,7 @@ def pipeline(name, sets=(), tmp=None):
 
 def test_full_hydro_pipeline(tmp_path):
     sim, p = pipeline("sod", tmp=tmp_path)
-    assert p["effects"] == ["hydro.density", "eos.ideal", "hydro.pressure_force",
+    assert p["effects"] == ["smoothing.exact", "hydro.density", "eos.ideal", "hydro.pressure_force",
                             "viscosity.monaghan_gingold"]
     assert [s for s, _, _ in p["stages"]] == ["smoothing", "neighbours", "density", "eos", "force"]
     assert "InternalEnergy" in p["outputs"] and "InternalEnergyRate" in p["outputs"]

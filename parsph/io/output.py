@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from parsph.errors import RunError
-from parsph.io.diagnostics import COLUMNS, conserved
+from parsph.io.diagnostics import columns, conserved
 from parsph.io.snapshot import snapshot_fields, write_snapshot
 from parsph.timers import PHASES
 
@@ -55,7 +55,8 @@ class RunOutput:
             except OSError as exc:
                 raise RunError(f"cannot create the output folder '{self.dir}': "
                                f"{exc.strerror}") from None
-            self.diag = self._open_csv("diagnostics.csv", COLUMNS)
+            self.columns = columns(sim)
+            self.diag = self._open_csv("diagnostics.csv", self.columns)
             self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
         sim.domain.bcast(None)  # the folder exists before anyone writes into it
         p = sim.pipeline()
@@ -144,7 +145,7 @@ class RunOutput:
         if self.root:
             row = {"step": sim.step_count, "t": sim.t, "dt": dt, "wall": self.step_seconds, **c}
             self.diag.writerow([f"{row[k]:.16g}" if isinstance(row[k], float) else row[k]
-                                for k in COLUMNS])
+                                for k in self.columns])
 
     # ---- diagnoses ------------------------------------------------------
     def dt_collapse_message(self, dt: float) -> str:

@@ -15,6 +15,7 @@ from numba import njit
 
 from parsph.kernels import kernel_dw, kernel_w
 from parsph.tree.octree import min_image
+from parsph.effects import Effect
 
 
 @njit(cache=True)
@@ -53,15 +54,16 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
             curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / s
 
 
-class SPHDensity:
-    """Effect ``hydro.density``: smoothing lengths, neighbour lists and density."""
+class SPHDensity(Effect):
+    """Effect ``hydro.density``: neighbour lists and density (h comes from
+    :class:`parsph.physics.smoothing.SmoothingLength`)."""
 
     name = "hydro.density"
     table = "hydro"
     reads = ("pos", "mass")
 
     def __init__(self, scene) -> None:
-        from parsph.kernels import KERNEL_CODES, SUPPORT, gaussian_h_factor, kernel_norm
+        from parsph.kernels import KERNEL_CODES, SUPPORT, kernel_norm
 
         self.scene = scene
         p = scene.hydro
@@ -69,33 +71,16 @@ class SPHDensity:
         self.kernel = KERNEL_CODES[p.kernel]
         self.norm = kernel_norm(self.kernel, dim)
         self.support = SUPPORT[self.kernel]
-        # exact h is defined for the spline's support 2h; other kernels scale it
-        self.h_factor = 1.0 if p.kernel == "cubic" else gaussian_h_factor(dim)
         self.divcurl = scene.viscosity is not None and scene.viscosity.balsara
         extra = ("divv", "curlv") if self.divcurl else ()
-        self.fields = ("h", "rho") + extra
-        self.writes = {"smoothing": ("h",), "density": ("rho",) + extra}
+        self.fields = ("rho",) + extra
+        self.writes = {"density": ("rho",) + extra}
 
     def prepare(self, ctx) -> None:
         ctx.kernel, ctx.norm, ctx.support = self.kernel, self.norm, self.support
 
     def stages(self):
-        return {"smoothing": self.smoothing, "neighbours": self.neighbours,
-                "density": self.density}
-
-    def smoothing(self, ctx) -> None:
-        from parsph.physics.smoothing import exact_h, iterative_h
-
-        s, t, p = ctx.store, ctx.targets, self.scene.hydro
-        own = ctx.domain.owned
-        if p.h_method == "exact" or not ctx.h_valid:
-            guess = s["h"][own] if ctx.h_valid else None
-            s["h"][own] = exact_h(s["pos"], t, self.scene.n_neigh, ctx.tree, ctx.period,
-                                  self.h_factor, p.h_min, guess, ctx)
-        else:
-            s["h"][own] = iterative_h(s["pos"], t, s["h"][own], self.scene.n_neigh,
-                                      self.scene.domain.dim, ctx.tree, ctx.period,
-                                      self.h_factor, p.h_min)
+        return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
         from parsph.tree.search import group_neighbour_lists
@@ -130,11 +115,9 @@ class SPHDensity:
                     ctx.period, self.scene.domain.dim, self.norm, self.kernel, vel,
                     s["rho"][own], divv, curlv)
 
-    def timestep(self, ctx) -> float:
-        return np.inf
 
-    def energies(self, ctx) -> dict:
-        return {}
+
+
 
 
 def _check_support(scene, period, reach: float) -> None:

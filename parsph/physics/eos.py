@@ -8,6 +8,7 @@ The last two are barotropic: the scene has no u field and no energy equation.
 from __future__ import annotations
 
 import numpy as np
+from parsph.effects import Effect
 
 
 def pressure_ideal(rho: np.ndarray, u: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -24,7 +25,7 @@ def pressure_polytropic(rho: np.ndarray, K: float, gamma: float) -> tuple[np.nda
     return p, np.sqrt(gamma * p / rho)
 
 
-class EquationOfState:
+class EquationOfState(Effect):
     """Effect ``eos.<kind>``: pressure, sound speed and P/rho^2 from rho (and u)."""
 
     table = "eos"
@@ -38,9 +39,6 @@ class EquationOfState:
         if scene.energy_equation:
             self.reads = ("rho", "u")
         self.writes = {"eos": ("P", "cs", "prho2")}
-
-    def prepare(self, ctx) -> None:
-        pass
 
     def stages(self):
         return {"eos": self.pressure}
@@ -57,9 +55,6 @@ class EquationOfState:
         s["P"][own] = P
         s["cs"][own] = c
         s["prho2"][own] = P / (rho * rho)
-
-    def timestep(self, ctx) -> float:
-        return np.inf
 
     def energies(self, ctx) -> dict:
         s, own, p = ctx.store, ctx.domain.owned, self.p

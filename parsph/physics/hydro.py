@@ -19,12 +19,13 @@ from numba import njit
 from parsph.kernels import kernel_dw
 from parsph.physics.viscosity import mg_viscosity
 from parsph.tree.octree import min_image
+from parsph.effects import Effect
 
 
 @njit(cache=True)
 def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim, norm, kernel,
                 visc, balsara, acc, du, mumax):
-    """Accelerations acc[t] (and du[t], mumax[t]) of particle targets[t].
+    """Adds the accelerations of particle targets[t] to acc[t]; sets du[t], mumax[t].
 
     prho2 = P / rho^2 per particle. visc: None or (alpha, beta, eta2).
     balsara: None or the per-particle switch f_i. du: None (no energy
@@ -69,16 +70,16 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
             az -= f * dz
             if du is not None:
                 dui += mass[j] * (prho2[i] + 0.5 * pi_ij) * gw * vdotr
-        acc[t, 0] = ax
-        acc[t, 1] = ay
-        acc[t, 2] = az
+        acc[t, 0] += ax
+        acc[t, 1] += ay
+        acc[t, 2] += az
         if du is not None:
             du[t] = dui
         if mumax is not None:
             mumax[t] = mmax
 
 
-class PressureForce:
+class PressureForce(Effect):
     """Effect ``hydro.pressure_force``: the fused pressure (+ viscosity) pair loop,
     and the Courant time-step criterion."""
 
@@ -90,10 +91,8 @@ class PressureForce:
         self.scene = scene
         self.energy = scene.energy_equation
         self.fields = ("acc",) + (("du",) if self.energy else ())
-        self.writes = {"force": ("acc",) + (("du",) if self.energy else ())}
-
-    def prepare(self, ctx) -> None:
-        pass
+        self.writes = {"force": ("du",) if self.energy else ()}
+        self.accumulates = ("acc",)
 
     def stages(self):
         return {"force": self.force}
@@ -117,6 +116,3 @@ class PressureForce:
         with np.errstate(divide="ignore"):
             dt = np.where(signal > 0, s["h"][own] / signal, np.inf)
         return self.scene.integrator.courant * float(dt.min(initial=np.inf))
-
-    def energies(self, ctx) -> dict:
-        return {}

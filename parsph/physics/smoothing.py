@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
+from parsph.effects import Effect
 
 
 def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float,
@@ -54,3 +55,42 @@ def _iterate(h_old, counts, n_neigh, dim):
         ratio = 2.0 if counts[t] == 0 else (n_neigh / counts[t]) ** (1.0 / dim)
         out[t] = h_old[t] * 0.5 * (1.0 + min(ratio, 3.0))
     return out
+
+
+class SmoothingLength(Effect):
+    """Effect ``smoothing.<method>``: h of every particle, from [hydro] (or,
+    in a gravity-only scene with kernel softening, from [gravity]'s n_neigh).
+    No density is computed here."""
+
+    table = "hydro"
+    fields = ("h",)
+    reads = ("pos",)
+    writes = {"smoothing": ("h",)}
+
+    def __init__(self, scene) -> None:
+        from parsph.kernels import gaussian_h_factor
+
+        self.scene = scene
+        hp = scene.hydro
+        self.method = hp.h_method if hp is not None else "exact"
+        self.name = f"smoothing.{self.method}"
+        self.n_neigh = scene.n_neigh
+        self.h_min = hp.h_min if hp is not None else 0.0
+        # exact h is defined for the spline's support 2h; the Gaussian is scaled
+        self.h_factor = gaussian_h_factor(scene.domain.dim) if hp is not None and \
+            hp.kernel == "gaussian" else 1.0
+
+    def stages(self):
+        return {"smoothing": self.smoothing}
+
+    def smoothing(self, ctx) -> None:
+        s, t = ctx.store, ctx.targets
+        own = ctx.domain.owned
+        if self.method == "exact" or not ctx.h_valid:
+            guess = s["h"][own] if ctx.h_valid else None
+            s["h"][own] = exact_h(s["pos"], t, self.n_neigh, ctx.tree, ctx.period,
+                                  self.h_factor, self.h_min, guess, ctx)
+        else:
+            s["h"][own] = iterative_h(s["pos"], t, s["h"][own], self.n_neigh,
+                                      self.scene.domain.dim, ctx.tree, ctx.period,
+                                      self.h_factor, self.h_min)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from parsph.effects import Effect
 
 
 @njit(cache=True, inline="always")
@@ -25,7 +26,7 @@ def balsara_switch(divv, curlv, cs, h, out):
         out[i] = a / (a + curlv[i] + 1e-4 * cs[i] / h[i]) if a > 0.0 else 0.0
 
 
-class MonaghanGingold:
+class MonaghanGingold(Effect):
     """Effect ``viscosity.monaghan_gingold``: the Pi_ij pair term of the force loop."""
 
     name = "viscosity.monaghan_gingold"
@@ -49,9 +50,3 @@ class MonaghanGingold:
         s, own = ctx.store, ctx.domain.owned
         balsara_switch(s["divv"][own], s["curlv"][own], s["cs"][own], s["h"][own],
                        s["balsara"][own])
-
-    def timestep(self, ctx) -> float:
-        return np.inf
-
-    def energies(self, ctx) -> dict:
-        return {}

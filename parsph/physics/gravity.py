@@ -1,0 +1,366 @@
+"""Self-gravity: Barnes-Hut on the hydro tree, or direct summation.
+
+Softening of the pull of j on i (G = 1 below; ``q = r / h``):
+
+* ``none``     point masses: phi = -m / r
+* ``plummer``  phi = -m / sqrt(r^2 + eps^2)
+* ``kernel``   particle-sphere (thesis): j is an M4 mass distribution of width
+  h; i feels the kernel mass enclosed within r_ij, so the force is exactly
+  Newtonian beyond 2h and finite at r = 0. With h = h_ij = (h_i + h_j) / 2 the
+  pair force is antisymmetric. The closed forms (Price & Monaghan 2007):
+
+      phi(r) = phi~(q) / h,  dphi/dr = phi~'(q) / h^2
+      0 <= q < 1:  phi~ = 2/3 q^2 - 3/10 q^4 + 1/10 q^5 - 7/5
+                   phi~'= 4/3 q - 6/5 q^3 + 1/2 q^4
+      1 <= q < 2:  phi~ = 4/3 q^2 - q^3 + 3/10 q^4 - 1/30 q^5 - 8/5 + 1/(15 q)
+                   phi~'= 8/3 q - 3 q^2 + 6/5 q^3 - 1/6 q^4 - 1/(15 q^2)
+      q >= 2:      phi~ = -1/q,  phi~' = 1/q^2
+
+Tree nodes carry mass, centre of mass, the traceless quadrupole
+Q_ab = sum m (3 d_a d_b - d^2 delta_ab) and the largest gravitational h below
+them. A node is accepted (its multipoles used) when the particle lies outside
+its box by more than the kernel overlap h_i + hmax_node, and the opening
+criterion holds (tested for a group of particles at once, see tree_gravity): geometric, l / d < theta (l the node's largest box side, d
+the distance to its centre of mass), or relative (GADGET-2),
+G M l^2 / d^4 < alpha |a_old|. Otherwise it is opened; leaves are summed
+particle by particle in key order.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from parsph.tree.octree import box_box_dist2, box_dist2
+from parsph.tree.search import groups_of_range
+from parsph.effects import Effect
+
+NONE, PLUMMER, KERNEL = 0, 1, 2
+SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}
+GEOMETRIC, RELATIVE = 0, 1
+#: particles per group walk
+GROUP_SIZE = 16
+
+
+@njit(cache=True, inline="always")
+def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
+    """(dphi/dr / r, phi) of a unit mass at distance r (h: the pair's h_ij)."""
+    if soft == KERNEL:
+        q = r / h
+        h3 = h * h * h
+        if q < 1.0:
+            q2 = q * q
+            return ((4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) / h3,
+                    (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) / h)
+        if q < 2.0:
+            q2 = q * q
+            q3 = q2 * q
+            return ((8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - 1.0 / (15.0 * q3)) / h3,
+                    (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6
+                     + 1.0 / (15.0 * q)) / h)
+        return 1.0 / (r * r * r), -1.0 / r
+    if soft == PLUMMER:
+        s2 = r * r + eps * eps
+        s = math.sqrt(s2)
+        return 1.0 / (s2 * s), -1.0 / s
+    return 1.0 / (r * r * r), -1.0 / r
+
+
+@njit(cache=True)
+def node_moments(start, end, nxt, leaf, box_lo, box_hi, pos, mass):
+    """Mass, centre of mass, traceless quadrupole (xx, yy, zz, xy, xz, yz) and
+    size (largest box side) of every node, bottom-up in a fixed order."""
+    nn = start.size
+    M = np.zeros(nn)
+    com = np.zeros((nn, 3))
+    Q = np.zeros((nn, 6))
+    size = np.empty(nn)
+    for i in range(nn - 1, -1, -1):
+        size[i] = max(box_hi[i, 0] - box_lo[i, 0], box_hi[i, 1] - box_lo[i, 1],
+                      box_hi[i, 2] - box_lo[i, 2])
+        m = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        if leaf[i]:
+            for j in range(start[i], end[i]):
+                m += mass[j]
+                cx += mass[j] * pos[j, 0]
+                cy += mass[j] * pos[j, 1]
+                cz += mass[j] * pos[j, 2]
+        else:
+            c = i + 1
+            while c < nxt[i]:
+                m += M[c]
+                cx += M[c] * com[c, 0]
+                cy += M[c] * com[c, 1]
+                cz += M[c] * com[c, 2]
+                c = nxt[c]
+        M[i] = m
+        if m > 0.0:
+            com[i, 0], com[i, 1], com[i, 2] = cx / m, cy / m, cz / m
+        if leaf[i]:
+            for j in range(start[i], end[i]):
+                _add_quad(Q, i, mass[j], pos[j, 0] - com[i, 0], pos[j, 1] - com[i, 1],
+                          pos[j, 2] - com[i, 2])
+        else:
+            c = i + 1
+            while c < nxt[i]:
+                for k in range(6):
+                    Q[i, k] += Q[c, k]
+                _add_quad(Q, i, M[c], com[c, 0] - com[i, 0], com[c, 1] - com[i, 1],
+                          com[c, 2] - com[i, 2])
+                c = nxt[c]
+    return M, com, Q, size
+
+
+@njit(cache=True, inline="always")
+def _add_quad(Q, i, m, dx, dy, dz):
+    d2 = dx * dx + dy * dy + dz * dz
+    Q[i, 0] += m * (3.0 * dx * dx - d2)
+    Q[i, 1] += m * (3.0 * dy * dy - d2)
+    Q[i, 2] += m * (3.0 * dz * dz - d2)
+    Q[i, 3] += m * 3.0 * dx * dy
+    Q[i, 4] += m * 3.0 * dx * dz
+    Q[i, 5] += m * 3.0 * dy * dz
+
+
+@njit(cache=True, inline="always")
+def _multipole(dx, dy, dz, node, M, Q, quadrupole, G):
+    """Acceleration and potential at offset (dx, dy, dz) from a node's centre of mass."""
+    r2 = dx * dx + dy * dy + dz * dz
+    rinv = 1.0 / math.sqrt(r2)
+    rinv2 = rinv * rinv
+    gm3 = G * M[node] * rinv * rinv2
+    ax = -gm3 * dx
+    ay = -gm3 * dy
+    az = -gm3 * dz
+    ph = -G * M[node] * rinv
+    if quadrupole:
+        qx = Q[node, 0] * dx + Q[node, 3] * dy + Q[node, 4] * dz
+        qy = Q[node, 3] * dx + Q[node, 1] * dy + Q[node, 5] * dz
+        qz = Q[node, 4] * dx + Q[node, 5] * dy + Q[node, 2] * dz
+        dqd = dx * qx + dy * qy + dz * qz
+        r5 = rinv2 * rinv2 * rinv
+        c7 = 2.5 * dqd * r5 * rinv2
+        ax += G * (qx * r5 - c7 * dx)
+        ay += G * (qy * r5 - c7 * dy)
+        az += G * (qz * r5 - c7 * dz)
+        ph -= 0.5 * G * dqd * r5
+    return ax, ay, az, ph
+
+
+@njit(cache=True)
+def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, hgmax, M, com, Q,
+                 size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
+                 group_size):
+    """Accelerations (added to acc[i - lo]) and potentials phi[i - lo] of
+    particles lo..hi-1.
+
+    One walk per group (the highest nodes with at most ``group_size``
+    particles): a node is accepted for the whole group when the criterion
+    holds at the group box's nearest point to the node's centre of mass, and
+    the kernel overlap test uses the group's largest h, so every particle of
+    the group meets the criterion at least as strictly as it would alone. The
+    walk yields an interaction list (accepted nodes, then particles of opened
+    leaves, in walk order) that each particle of the group sums."""
+    nn = start.size
+    th2 = theta * theta
+    zero = np.zeros(3)
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, group_size)
+    nodes = np.empty(nn, np.int64)
+    parts = np.empty(pos.shape[0], np.int64)
+    for g in range(groups.size):
+        gn = groups[g]
+        a = max(start[gn], lo)
+        b = min(end[gn], hi)
+        amin = np.inf
+        for i in range(a, b):
+            amin = min(amin, aold[i - lo])
+        nnod = 0
+        npart = 0
+        node = 0
+        while node < nn:
+            if leaf[node]:
+                for j in range(start[node], end[node]):
+                    parts[npart] = j
+                    npart += 1
+                node = nxt[node]
+                continue
+            accept = False
+            reach = hgmax[gn] + hgmax[node] if soft == KERNEL else 0.0
+            if box_box_dist2(box_lo, box_hi, gn, node, zero) > reach * reach:
+                d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], box_lo, box_hi, gn, zero)
+                l2 = size[node] * size[node]
+                if criterion == GEOMETRIC:
+                    accept = l2 < th2 * d2
+                else:
+                    accept = G * M[node] * l2 < alpha * amin * d2 * d2
+            if accept:
+                nodes[nnod] = node
+                nnod += 1
+                node = nxt[node]
+            else:
+                node += 1
+        for i in range(a, b):
+            x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            ph = 0.0
+            for c in range(nnod):
+                nd = nodes[c]
+                fx, fy, fz, fp = _multipole(x0 - com[nd, 0], x1 - com[nd, 1], x2 - com[nd, 2],
+                                            nd, M, Q, quadrupole, G)
+                ax += fx
+                ay += fy
+                az += fz
+                ph += fp
+            hi_ = hg[i]
+            for c in range(npart):
+                j = parts[c]
+                if j == i:
+                    continue
+                dx = x0 - pos[j, 0]
+                dy = x1 - pos[j, 1]
+                dz = x2 - pos[j, 2]
+                r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                if r == 0.0 and soft == NONE:
+                    continue
+                fr, pj = softened(r, 0.5 * (hi_ + hg[j]), soft, eps)
+                ax -= G * mass[j] * fr * dx
+                ay -= G * mass[j] * fr * dy
+                az -= G * mass[j] * fr * dz
+                ph += G * mass[j] * pj
+            acc[i - lo, 0] += ax
+            acc[i - lo, 1] += ay
+            acc[i - lo, 2] += az
+            phi[i - lo] = ph
+
+
+@njit(cache=True)
+def direct_gravity(pos, mass, hg, lo, hi, soft, eps, G, acc, phi):
+    """Direct summation over all pairs (reference and small N); same pair law."""
+    n = pos.shape[0]
+    for i in range(lo, hi):
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        ph = 0.0
+        for j in range(n):
+            if j == i:
+                continue
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0 and soft == NONE:
+                continue
+            fr, pj = softened(r, 0.5 * (hg[i] + hg[j]), soft, eps)
+            ax -= G * mass[j] * fr * dx
+            ay -= G * mass[j] * fr * dy
+            az -= G * mass[j] * fr * dz
+            ph += G * mass[j] * pj
+        acc[i - lo, 0] += ax
+        acc[i - lo, 1] += ay
+        acc[i - lo, 2] += az
+        phi[i - lo] = ph
+
+
+class SelfGravity(Effect):
+    """Effect ``gravity.<method>``: accelerations and potentials; the softened
+    potential energy Omega = 1/2 sum m_i phi_i, and Omega integrated in time
+    by dOmega/dt = -sum m_i v_i . a_grav,i (the thesis's check of total energy
+    when h varies)."""
+
+    table = "gravity"
+    reads = ("pos", "mass", "h")
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+        self.p = p = scene.gravity
+        self.name = f"gravity.{p.method}"
+        self.soft = SOFTENING_CODES[p.softening]
+        self.fields = ("phi", "agrav")
+        self.writes = {"gravity": ("phi", "agrav")}
+        self.accumulates = ("acc",)
+        self.omega_int = 0.0
+        self.work_prev = 0.0
+
+    def stages(self):
+        return {"gravity": self.gravity}
+
+    def grav_h(self, ctx) -> np.ndarray:
+        p, s = self.p, ctx.store
+        if self.soft != KERNEL:
+            return np.zeros(s.n)
+        if p.h_grav == "constant":
+            return np.full(s.n, p.h_const)
+        return np.maximum(s["h"], p.h_floor) if p.h_floor > 0 else s["h"]
+
+    def gravity(self, ctx) -> None:
+        p, s, dom = self.p, ctx.store, ctx.domain
+        own = dom.owned
+        hg = self.grav_h(ctx)
+        ag = np.zeros((dom.hi - dom.lo, 3))
+        phi = s["phi"][own]
+        if p.method == "direct":
+            direct_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, self.soft, p.epsilon, p.G,
+                           ag, phi)
+        else:
+            t = ctx.tree
+            hgmax = np.empty(t.n_nodes)
+            from parsph.tree.octree import node_hmax
+
+            node_hmax(t.start, t.end, t.next, t.leaf, hg, hgmax)
+            M, com, Q, size = node_moments(t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi,
+                                           s["pos"], s["mass"])
+            crit = GEOMETRIC if p.criterion == "geometric" else RELATIVE
+            aold = np.sqrt(np.einsum("ij,ij->i", s["agrav"][own], s["agrav"][own]))
+            if crit == RELATIVE and not ctx.h_valid:
+                # first evaluation: no |a_old| yet; a geometric walk provides it
+                tree_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, t.start, t.end, t.next,
+                             t.leaf, t.box_lo, t.box_hi, hgmax, M, com, Q, size, 0.5, GEOMETRIC,
+                             p.alpha, aold, p.quadrupole, self.soft, p.epsilon, p.G, ag, phi,
+                             GROUP_SIZE)
+                aold = np.sqrt(np.einsum("ij,ij->i", ag, ag))
+                ag[:] = 0.0
+            tree_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, t.start, t.end, t.next, t.leaf,
+                         t.box_lo, t.box_hi, hgmax, M, com, Q, size, p.theta, crit, p.alpha, aold,
+                         p.quadrupole, self.soft, p.epsilon, p.G, ag, phi, GROUP_SIZE)
+        s["agrav"][own] = ag
+        s["acc"][own] += ag
+
+    def timestep(self, ctx) -> float:
+        """C_f sqrt(eps / |a|) with eps the softening length (gravitational h or epsilon)."""
+        s, own = ctx.store, ctx.domain.owned
+        if self.soft == NONE:
+            return np.inf
+        eps = self.grav_h(ctx)[own] if self.soft == KERNEL else np.full(own.stop - own.start,
+                                                                        self.p.epsilon)
+        a = np.sqrt(np.einsum("ij,ij->i", s["acc"][own], s["acc"][own]))
+        with np.errstate(divide="ignore"):
+            dt = np.where(a > 0, np.sqrt(eps / a), np.inf)
+        return self.scene.integrator.force_factor * float(dt.min(initial=np.inf))
+
+    def _work(self, ctx) -> float:
+        s, own = ctx.store, ctx.domain.owned
+        return float(np.sum(s["mass"][own] * np.einsum("ij,ij->i", s["vel"][own],
+                                                        s["agrav"][own])))
+
+    def start(self, ctx) -> None:
+        """Omega_int(0) = Omega(0) (this rank's share; the diagnostics sum the ranks)."""
+        self.omega_int = self.energies(ctx)["potential"]
+        self.work_prev = self._work(ctx)
+
+    def after_step(self, ctx, dt: float) -> None:
+        """Advance the time-integrated Omega by the trapezoid rule in time."""
+        work = self._work(ctx)
+        self.omega_int -= 0.5 * dt * (self.work_prev + work)
+        self.work_prev = work
+
+    def energies(self, ctx) -> dict:
+        s, own = ctx.store, ctx.domain.owned
+        omega = 0.5 * float(np.sum(s["mass"][own] * s["phi"][own]))
+        return {"potential": omega, "potential_int": self.omega_int}

@@ -1,0 +1,171 @@
+"""Self-gravity: tree against direct summation, the softening law, and the
+gravitating scenes (Evrard collapse, Plummer sphere, static polytrope)."""
+import math
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsph.engine import Simulation
+from parsph.physics.gravity import KERNEL, NONE, PLUMMER, direct_gravity, softened
+from parsph.scene import build_scene, load_scene
+
+UNIFORM = {"run": {"name": "uniform", "t_end": 1.0, "snapshots": False}, "domain": {"dim": 3},
+           "initial": {"kind": "random_sphere", "n": 10000, "seed": 3},
+           "gravity": {"softening": "kernel", "n_neigh": 50}}
+
+
+def forces(scene):
+    sim = Simulation(scene, comm=MPI.COMM_SELF, quiet=True)
+    sim.sort_and_build()
+    sim.evaluate(sim.store["vel"], None)
+    return sim
+
+
+def direct(sim):
+    s = sim.store
+    a, phi = np.zeros((s.n, 3)), np.zeros(s.n)
+    direct_gravity(s["pos"], s["mass"], s["h"], 0, s.n, KERNEL, 0.0, 1.0, a, phi)
+    return a, phi
+
+
+def with_gravity(raw, **kw):
+    raw = {k: dict(v) for k, v in raw.items()}
+    raw["gravity"].update(kw)
+    return build_scene(raw)
+
+
+@pytest.mark.parametrize("model", ["uniform", "plummer"])
+def test_tree_forces_against_direct_summation(model):
+    """10^4 particles: rms relative force error below 5e-3 at theta = 0.5 with
+    quadrupoles, falling monotonically as theta shrinks (measured: uniform
+    1.1e-3 ... 4e-5, Plummer 1.9e-3 at 0.8, 3.5e-4 at 0.5, 5e-5 at 0.3)."""
+    raw = UNIFORM if model == "uniform" else load_scene(
+        "plummer", ["initial.n=10000", "run.snapshots=false"]).source
+    a_ref, phi_ref = direct(forces(with_gravity(raw)))
+    errors = []
+    for theta in (0.8, 0.6, 0.5, 0.4, 0.3):
+        sim = forces(with_gravity(raw, theta=theta))
+        err = np.linalg.norm(sim.store["agrav"] - a_ref, axis=1) / np.linalg.norm(a_ref, axis=1)
+        errors.append(math.sqrt(np.mean(err**2)))
+        if theta == 0.5:
+            assert errors[-1] < 5e-3, errors
+            assert np.max(np.abs(sim.store["phi"] / phi_ref - 1)) < 5e-3
+    assert all(b < a for a, b in zip(errors, errors[1:])), errors
+    # quadrupoles pay for themselves; the relative criterion meets the same bound
+    mono = forces(with_gravity(raw, theta=0.5, quadrupole=False))
+    err_mono = np.linalg.norm(mono.store["agrav"] - a_ref, axis=1) / np.linalg.norm(a_ref, axis=1)
+    assert math.sqrt(np.mean(err_mono**2)) > errors[2]
+    rel = forces(with_gravity(raw, criterion="relative", alpha=0.0025))
+    err_rel = np.linalg.norm(rel.store["agrav"] - a_ref, axis=1) / np.linalg.norm(a_ref, axis=1)
+    assert math.sqrt(np.mean(err_rel**2)) < 5e-3
+
+
+def test_direct_summation_conserves_momentum():
+    sim = forces(with_gravity(UNIFORM, method="direct"))
+    m, a = sim.store["mass"], sim.store["agrav"]
+    total = np.abs(np.sum(m[:, None] * a, axis=0))
+    assert np.all(total < 1e-10 * np.sum(m * np.linalg.norm(a, axis=1)))
+
+
+def test_kernel_softening_law():
+    h = 0.7
+    # continuous at r = 2h and r = h, Newtonian beyond 2h, finite at 0
+    for r0 in (h, 2 * h):
+        lo, hi = softened(r0 * (1 - 1e-12), h, KERNEL, 0.0), softened(r0 * (1 + 1e-12), h, KERNEL, 0.0)
+        assert lo[0] == pytest.approx(hi[0], rel=1e-9) and lo[1] == pytest.approx(hi[1], rel=1e-9)
+    for r in (2 * h, 2.5 * h, 10 * h):
+        fr, phi = softened(r, h, KERNEL, 0.0)
+        assert fr == pytest.approx(1 / r**3, rel=1e-12) and phi == pytest.approx(-1 / r, rel=1e-12)
+    fr0, phi0 = softened(0.0, h, KERNEL, 0.0)
+    assert fr0 == pytest.approx(4 / 3 / h**3) and phi0 == pytest.approx(-1.4 / h)
+    # the force is the derivative of the potential
+    for r in np.linspace(0.05, 2.5, 40) * h:
+        eps = 1e-6 * h
+        dphi = (softened(r + eps, h, KERNEL, 0.0)[1] - softened(r - eps, h, KERNEL, 0.0)[1]) / (2 * eps)
+        assert softened(r, h, KERNEL, 0.0)[0] * r == pytest.approx(dphi, rel=1e-6)
+    # and equals the enclosed kernel mass: M(<r) / r^2 with M from the M4 density
+    from scipy.integrate import quad
+
+    from parsph.kernels import CUBIC, kernel_norm, kernel_w
+    for r in (0.3 * h, 1.2 * h, 1.9 * h):
+        m_in = quad(lambda s: 4 * math.pi * s * s * kernel_w(s, h, 3, kernel_norm(CUBIC, 3), CUBIC), 0, r)[0]
+        assert softened(r, h, KERNEL, 0.0)[0] * r == pytest.approx(m_in / r**2, rel=1e-8)
+    assert softened(1.0, 1.0, PLUMMER, 0.5)[1] == pytest.approx(-1 / math.sqrt(1.25))
+    assert softened(2.0, 1.0, NONE, 0.0)[0] == pytest.approx(1 / 8)
+
+
+def test_coincident_particles_have_finite_forces():
+    raw = {"run": {"name": "two", "t_end": 1.0, "snapshots": False}, "domain": {"dim": 3},
+           "initial": {"kind": "random_sphere", "n": 60, "seed": 1}, "gravity": {"n_neigh": 10}}
+    sim = Simulation(build_scene(raw), comm=MPI.COMM_SELF, quiet=True)
+    sim.store["pos"][1] = sim.store["pos"][0]
+    sim.sort_and_build()
+    sim.evaluate(sim.store["vel"], None)
+    assert np.all(np.isfinite(sim.store["agrav"])) and np.all(np.isfinite(sim.store["phi"]))
+
+
+def test_gravity_only_scene_has_no_hydro():
+    sim = Simulation(load_scene("plummer", ["run.snapshots=false"]), comm=MPI.COMM_SELF, quiet=True)
+    p = sim.pipeline()
+    assert p["effects"] == ["smoothing.exact", "gravity.tree"]
+    assert [s for s, _, _ in p["stages"]] == ["smoothing", "gravity"]
+    for f in ("rho", "P", "cs", "u", "du", "prho2"):
+        assert f not in sim.store
+    assert "Density" not in p["outputs"] and "Potential" in p["outputs"]
+
+
+@pytest.mark.slow
+def test_evrard_collapse(run, tmp_path):
+    """N = 10^4: Omega(0) = -2/3 within 1% (softening and discreteness: measured
+    -0.6641), thermal energy 0.05, total energy conserved to 1% to t = 3."""
+    sim = run("evrard", ["run.snapshots=false"])
+    d = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
+    assert d["E_pot"][0] == pytest.approx(-2 / 3, rel=0.01)
+    assert d["E_therm"][0] == pytest.approx(0.05, rel=1e-12)
+    assert sim.t == pytest.approx(3.0)
+    drift = np.max(np.abs(d["E_tot"] - d["E_tot"][0])) / abs(d["E_tot"][0])
+    assert drift < 0.01, drift
+    assert np.max(d["E_kin"]) > 0.3  # it did collapse and bounce
+
+
+@pytest.mark.slow
+def test_plummer_equilibrium(run, tmp_path):
+    """Gravity only, N = 5000: the 10, 50, 90% Lagrangian radii stay within 5%
+    over 10 crossing times (t = 28.3); total energy to 1e-3."""
+    from parsph.io.snapshot import read_snapshot
+
+    run("plummer", ["initial.n=5000"])
+
+    def radii(d):
+        x, m = d["Coordinates"], d["Masses"]
+        r = np.sort(np.linalg.norm(x - (m[:, None] * x).sum(0) / m.sum(), axis=1))
+        return np.array([r[int(f * r.size)] for f in (0.1, 0.5, 0.9)])
+
+    snaps = sorted(tmp_path.glob("snap_*.h5"))
+    r0 = radii(read_snapshot(snaps[0]))
+    assert read_snapshot(snaps[-1])["Time"] == pytest.approx(28.3)
+    for snap in snaps[1:]:
+        assert np.all(np.abs(radii(read_snapshot(snap)) / r0 - 1) < 0.05), snap.name
+    d = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
+    assert np.max(np.abs(d["E_tot"] / d["E_tot"][0] - 1)) < 1e-3
+
+
+@pytest.mark.slow
+def test_static_polytrope(run, tmp_path):
+    """n = 1.5 polytrope, N = 2000, viscosity on: the radius of 90% of the mass
+    drifts less than 5% over 10 dynamical times."""
+    from parsph.io.snapshot import read_snapshot
+
+    run("polytrope", ["initial.n=2000"])
+
+    def r90(d):
+        x, m = d["Coordinates"], d["Masses"]
+        r = np.sort(np.linalg.norm(x - (m[:, None] * x).sum(0) / m.sum(), axis=1))
+        return r[int(0.9 * r.size)]
+
+    snaps = sorted(tmp_path.glob("snap_*.h5"))
+    r0 = r90(read_snapshot(snaps[0]))
+    assert len(snaps) == 11
+    for snap in snaps[1:]:
+        assert abs(r90(read_snapshot(snap)) / r0 - 1) < 0.05, snap.name
