@@ -9,25 +9,48 @@ from __future__ import annotations
 
 import json
 import platform
+
+import numpy as np
 import tempfile
 import time
 
 CASES = {
     "hydro_box": ("box", []),
     "sedov": ("sedov", []),
+    "evrard": ("evrard", ["run.t_end=1e9"]),
 }
+#: lattice points per axis (hydro_box, sedov) or particles (evrard) when --n is not given
+DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000}
 
 
-def run_bench(case: str, n: int, steps: int, json_path: str | None, comm) -> dict:
+def force_error(sim, sample: int = 1000, seed: int = 1) -> float:
+    """rms relative error of the gravitational accelerations of a random sample
+    of particles against direct summation."""
+    from parsph.physics.gravity import SOFTENING_CODES, direct_gravity
+
+    s, g = sim.store, sim.scene.gravity
+    idx = np.sort(np.random.default_rng(seed).choice(s.n, min(sample, s.n), replace=False))
+    a = np.zeros((idx.size, 3))
+    phi = np.zeros(idx.size)
+    hg = next(e for e in sim.effects if e.table == "gravity").grav_h(sim.ctx)
+    direct_gravity(s["pos"], s["mass"], hg, idx, SOFTENING_CODES[g.softening], g.epsilon, g.G,
+                   a, phi)
+    err = np.linalg.norm(s["agrav"][idx] - a, axis=1) / np.linalg.norm(a, axis=1)
+    return float(np.sqrt(np.mean(err**2)))
+
+
+def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
+              sets: list[str] | None = None) -> dict:
     from parsph.engine import Simulation
     from parsph.errors import SceneError
     from parsph.scene import load_scene
 
     if case not in CASES:
         raise SceneError(f"unknown bench case '{case}': one of {', '.join(CASES)}")
-    name, sets = CASES[case]
-    sets = sets + [f"initial.n={n}", "run.snapshots=false", "run.t_end=1e9",
-                   f"run.max_steps={steps + 1}"]
+    name, case_sets = CASES[case]
+    n = n or DEFAULT_N[case]
+    sets = case_sets + [f"initial.n={n}", "run.snapshots=false", "run.t_end=1e9",
+                        f"run.max_steps={steps + 1}"] + (sets or [])
     scene = load_scene(name, sets)
     with tempfile.TemporaryDirectory() as tmp:
         sim = Simulation(scene, comm=comm, out_dir=tmp, quiet=True)
@@ -51,11 +74,17 @@ def run_bench(case: str, n: int, steps: int, json_path: str | None, comm) -> dic
         "phases_seconds_per_step": {k: v / steps for k, v in sim.timers.total.items() if v > 0},
         "machine": platform.processor() or platform.machine(),
     }
+    if scene.gravity is not None:
+        result["theta"] = scene.gravity.theta
+        result["rms_force_error"] = force_error(sim)
     if sim.domain.is_root:
         print(f"bench {case}: {sim.store.n} particles, {nranks} rank(s), N_N = {scene.n_neigh}, "
               f"{steps} steps")
         print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
               f"first step incl. compile {compile_s:.1f} s")
+        if "rms_force_error" in result:
+            print(f"  rms force error {result['rms_force_error']:.2e} at theta = "
+                  f"{result['theta']} (1000 particles against direct summation)")
         for k, v in sorted(result["phases_seconds_per_step"].items(), key=lambda kv: -kv[1]):
             print(f"  {k:<12}{v * 1e3:9.2f} ms/step")
         if json_path:

@@ -28,11 +28,19 @@ def _parser() -> argparse.ArgumentParser:
     scene_args(p, optional=True)
     sub.add_parser("scenes", help="list the scene catalogue")
     p = sub.add_parser("bench", help="time the standard benchmark cases")
-    p.add_argument("case", nargs="?", default="hydro_box", help="benchmark case (hydro_box)")
+    p.add_argument("case", nargs="?", default="hydro_box",
+                   help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000)")
     p.add_argument("--steps", type=int, default=5, help="timed steps (after one warm-up step)")
-    p.add_argument("--n", type=int, default=40, help="lattice points per axis (40: 64,000)")
+    p.add_argument("--n", type=int, default=None,
+                   help="lattice points per axis (hydro_box, sedov) or particles (evrard)")
+    p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                   help="override a key of the benchmark scene (e.g. gravity.theta=0.7)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this file")
     sub.add_parser("warmup", help="compile and cache the numba kernels")
+    p = sub.add_parser("plot", help="figures from a run folder (PNG)")
+    p.add_argument("what", choices=["energies"], help="energies: energy history")
+    p.add_argument("run_dir", help="a run folder (with diagnostics.csv)")
+    p.add_argument("--out", default=None, help="PNG file (default RUN_DIR/<what>.png)")
     p = sub.add_parser("reference", help="print the scene reference (Markdown) from the code")
     p.add_argument("--out", default=None, help="write it to this file instead")
     return ap
@@ -67,6 +75,13 @@ def _dispatch(args, comm) -> int:
             for name, path in sorted(catalogue().items()):
                 print(f"{name:<20} {scene_description(path)}")
         return 0
+    if args.command == "plot":
+        from parsph.analysis.plots import plot_energies
+
+        if comm.Get_rank() == 0:
+            out = plot_energies(args.run_dir, args.out or f"{args.run_dir}/{args.what}.png")
+            print(f"wrote {out}")
+        return 0
     if args.command == "reference":
         from parsph.docgen import scene_reference
 
@@ -88,7 +103,8 @@ def _dispatch(args, comm) -> int:
     if args.command == "bench":
         from parsph.bench import run_bench
 
-        run_bench(args.case, n=args.n, steps=args.steps, json_path=args.json, comm=comm)
+        run_bench(args.case, n=args.n, steps=args.steps, json_path=args.json, comm=comm,
+                  sets=args.set)
         return 0
     scene = load_scene(args.scene, args.set)
     if args.command == "check":

@@ -25,7 +25,7 @@ def forces(scene):
 def direct(sim):
     s = sim.store
     a, phi = np.zeros((s.n, 3)), np.zeros(s.n)
-    direct_gravity(s["pos"], s["mass"], s["h"], 0, s.n, KERNEL, 0.0, 1.0, a, phi)
+    direct_gravity(s["pos"], s["mass"], s["h"], np.arange(s.n), KERNEL, 0.0, 1.0, a, phi)
     return a, phi
 
 
@@ -131,11 +131,11 @@ def test_evrard_collapse(run, tmp_path):
 
 @pytest.mark.slow
 def test_plummer_equilibrium(run, tmp_path):
-    """Gravity only, N = 5000: the 10, 50, 90% Lagrangian radii stay within 5%
+    """Gravity only, N = 10^4: the 10, 50, 90% Lagrangian radii stay within 5%
     over 10 crossing times (t = 28.3); total energy to 1e-3."""
     from parsph.io.snapshot import read_snapshot
 
-    run("plummer", ["initial.n=5000"])
+    run("plummer", ["initial.n=10000"])
 
     def radii(d):
         x, m = d["Coordinates"], d["Masses"]
@@ -153,11 +153,11 @@ def test_plummer_equilibrium(run, tmp_path):
 
 @pytest.mark.slow
 def test_static_polytrope(run, tmp_path):
-    """n = 1.5 polytrope, N = 2000, viscosity on: the radius of 90% of the mass
+    """n = 1.5 polytrope, N = 5000, viscosity on: the radius of 90% of the mass
     drifts less than 5% over 10 dynamical times."""
     from parsph.io.snapshot import read_snapshot
 
-    run("polytrope", ["initial.n=2000"])
+    run("polytrope", [])
 
     def r90(d):
         x, m = d["Coordinates"], d["Masses"]

@@ -116,3 +116,27 @@ def test_colliding_streams(run):
     assert frac < 0.005 and overlap < 0.01, (frac, overlap)
     frac, overlap = wrong_side(run("colliding_streams", ["run.snapshots=false", "viscosity=off"]))
     assert frac > 0.2 and overlap > 0.2, (frac, overlap)
+
+
+def test_sedov_2d_cylindrical_blast(run, tmp_path):
+    """2D (cylindrical) Sedov blast on a 64^2 lattice, N_N = 20: shock radius
+    within 3% of xi0 (E t^2 / rho)^(1/4), xi0(5/3, planar-cylindrical) from the
+    same similarity solver; energy to 1e-3 (measured +0.3%, +0.5%, 2.3e-4)."""
+    from parsph.io.snapshot import read_snapshot
+
+    run("sedov", ["domain.dim=2", "domain.periodic=[true,true,false]", "initial.n=64",
+                  "hydro.n_neigh=20", "run.t_end=0.1", "run.output_every=0.05"])
+    xi, V, G, P, _ = _profile(5 / 3, 2)
+    w = G * (xi * V) ** 2 * xi
+    f_ke = np.trapezoid(w * xi, xi) / np.trapezoid(w, xi)
+    snaps = sorted(tmp_path.glob("snap_*.h5"))[1:]
+    assert len(snaps) == 2
+    for snap in snaps:
+        d = read_snapshot(snap)
+        r = np.linalg.norm(d["Coordinates"][:, :2], axis=1)
+        kin = d["Masses"] * np.einsum("ij,ij->i", d["Velocities"], d["Velocities"])
+        assert np.all(d["Coordinates"][:, 2] == 0.0)
+        r_shock = np.sum(kin * r) / np.sum(kin) / f_ke
+        assert abs(r_shock / shock_radius(d["Time"], 1.0, 1.0, 5 / 3, 2) - 1) < 0.03
+    diag = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
+    assert np.max(np.abs(diag["E_tot"] / diag["E_tot"][0] - 1)) < 1e-3

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from parsph.tree.octree import box_box_dist2, box_dist2
+from parsph.tree.octree import box_box_dist2_2, box_dist2, node_hboxes
 from parsph.tree.search import groups_of_range
 from parsph.effects import Effect
 
@@ -47,24 +47,57 @@ GROUP_SIZE = 16
 def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
     """(dphi/dr / r, phi) of a unit mass at distance r (h: the pair's h_ij)."""
     if soft == KERNEL:
-        q = r / h
-        h3 = h * h * h
-        if q < 1.0:
-            q2 = q * q
-            return ((4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) / h3,
-                    (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) / h)
+        hinv = 1.0 / h
+        q = r * hinv
         if q < 2.0:
-            q2 = q * q
-            q3 = q2 * q
-            return ((8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - 1.0 / (15.0 * q3)) / h3,
-                    (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6
-                     + 1.0 / (15.0 * q)) / h)
-        return 1.0 / (r * r * r), -1.0 / r
+            return _m4_softened(q, hinv)
+        rinv = 1.0 / r
+        return rinv * rinv * rinv, -rinv
     if soft == PLUMMER:
         s2 = r * r + eps * eps
-        s = math.sqrt(s2)
-        return 1.0 / (s2 * s), -1.0 / s
-    return 1.0 / (r * r * r), -1.0 / r
+        sinv = 1.0 / math.sqrt(s2)
+        return sinv * sinv * sinv, -sinv
+    rinv = 1.0 / r
+    return rinv * rinv * rinv, -rinv
+
+
+@njit(cache=True, inline="always")
+def _m4_softened(q: float, hinv: float) -> tuple[float, float]:
+    """The M4 kernel-softened (dphi/dr / r, phi) inside the kernel, q < 2."""
+    h3inv = hinv * hinv * hinv
+    q2 = q * q
+    if q < 1.0:
+        return ((4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) * h3inv,
+                (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv)
+    q3 = q2 * q
+    qinv = 1.0 / q
+    return ((8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv,
+            (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv)
+
+
+@njit(cache=True, inline="always")
+def _pair(dx, dy, dz, hi, hj, mj, soft, eps, G):
+    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz);
+    Newtonian without divisions by h when the pair is beyond the kernel."""
+    r2 = dx * dx + dy * dy + dz * dz
+    if soft == KERNEL:
+        hij = 0.5 * (hi + hj)
+        if r2 >= 4.0 * hij * hij:
+            rinv = 1.0 / math.sqrt(r2)
+            fr, ph = rinv * rinv * rinv, -rinv
+        else:
+            hinv = 1.0 / hij
+            fr, ph = _m4_softened(math.sqrt(r2) * hinv, hinv)
+    elif soft == PLUMMER:
+        sinv = 1.0 / math.sqrt(r2 + eps * eps)
+        fr, ph = sinv * sinv * sinv, -sinv
+    else:
+        if r2 == 0.0:
+            return 0.0, 0.0, 0.0, 0.0
+        rinv = 1.0 / math.sqrt(r2)
+        fr, ph = rinv * rinv * rinv, -rinv
+    gm = G * mj
+    return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
 
 
 @njit(cache=True)
@@ -152,11 +185,12 @@ def _multipole(dx, dy, dz, node, M, Q, quadrupole, G):
 
 
 @njit(cache=True)
-def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, hgmax, M, com, Q,
-                 size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
+def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, hbox_lo, hbox_hi,
+                 hgmax, M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
                  group_size):
     """Accelerations (added to acc[i - lo]) and potentials phi[i - lo] of
-    particles lo..hi-1.
+    particles lo..hi-1 (aold: last |a_grav| of every particle, for the relative
+    criterion).
 
     One walk per group (the highest nodes with at most ``group_size``
     particles): a node is accepted for the whole group when the criterion
@@ -175,22 +209,18 @@ def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, h
         gn = groups[g]
         a = max(start[gn], lo)
         b = min(end[gn], hi)
-        amin = np.inf
-        for i in range(a, b):
-            amin = min(amin, aold[i - lo])
+        amin = np.inf  # over the whole group, so the walk does not depend on the rank range
+        for i in range(start[gn], end[gn]):
+            amin = min(amin, aold[i])
         nnod = 0
         npart = 0
         node = 0
         while node < nn:
-            if leaf[node]:
-                for j in range(start[node], end[node]):
-                    parts[npart] = j
-                    npart += 1
-                node = nxt[node]
-                continue
             accept = False
-            reach = hgmax[gn] + hgmax[node] if soft == KERNEL else 0.0
-            if box_box_dist2(box_lo, box_hi, gn, node, zero) > reach * reach:
+            # kernel overlap: some pair of the group and the node has r < h_i + h_j
+            # (with no kernel softening the h-boxes are the plain boxes)
+            reach = hgmax[gn] if soft == KERNEL else 0.0
+            if node != gn and box_box_dist2_2(box_lo, box_hi, gn, hbox_lo, hbox_hi, node) > reach * reach:
                 d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], box_lo, box_hi, gn, zero)
                 l2 = size[node] * size[node]
                 if criterion == GEOMETRIC:
@@ -200,6 +230,11 @@ def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, h
             if accept:
                 nodes[nnod] = node
                 nnod += 1
+                node = nxt[node]
+            elif leaf[node]:
+                for j in range(start[node], end[node]):
+                    parts[npart] = j
+                    npart += 1
                 node = nxt[node]
             else:
                 node += 1
@@ -222,17 +257,12 @@ def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, h
                 j = parts[c]
                 if j == i:
                     continue
-                dx = x0 - pos[j, 0]
-                dy = x1 - pos[j, 1]
-                dz = x2 - pos[j, 2]
-                r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                if r == 0.0 and soft == NONE:
-                    continue
-                fr, pj = softened(r, 0.5 * (hi_ + hg[j]), soft, eps)
-                ax -= G * mass[j] * fr * dx
-                ay -= G * mass[j] * fr * dy
-                az -= G * mass[j] * fr * dz
-                ph += G * mass[j] * pj
+                fx, fy, fz, fp = _pair(x0 - pos[j, 0], x1 - pos[j, 1], x2 - pos[j, 2], hi_, hg[j],
+                                       mass[j], soft, eps, G)
+                ax += fx
+                ay += fy
+                az += fz
+                ph += fp
             acc[i - lo, 0] += ax
             acc[i - lo, 1] += ay
             acc[i - lo, 2] += az
@@ -240,10 +270,12 @@ def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, h
 
 
 @njit(cache=True)
-def direct_gravity(pos, mass, hg, lo, hi, soft, eps, G, acc, phi):
-    """Direct summation over all pairs (reference and small N); same pair law."""
+def direct_gravity(pos, mass, hg, targets, soft, eps, G, acc, phi):
+    """Direct summation over all pairs (reference and small N); same pair law.
+    Adds to acc[t] and sets phi[t] for particle targets[t]."""
     n = pos.shape[0]
-    for i in range(lo, hi):
+    for t in range(targets.size):
+        i = targets[t]
         ax = 0.0
         ay = 0.0
         az = 0.0
@@ -251,21 +283,16 @@ def direct_gravity(pos, mass, hg, lo, hi, soft, eps, G, acc, phi):
         for j in range(n):
             if j == i:
                 continue
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if r == 0.0 and soft == NONE:
-                continue
-            fr, pj = softened(r, 0.5 * (hg[i] + hg[j]), soft, eps)
-            ax -= G * mass[j] * fr * dx
-            ay -= G * mass[j] * fr * dy
-            az -= G * mass[j] * fr * dz
-            ph += G * mass[j] * pj
-        acc[i - lo, 0] += ax
-        acc[i - lo, 1] += ay
-        acc[i - lo, 2] += az
-        phi[i - lo] = ph
+            fx, fy, fz, fp = _pair(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1],
+                                   pos[i, 2] - pos[j, 2], hg[i], hg[j], mass[j], soft, eps, G)
+            ax += fx
+            ay += fy
+            az += fz
+            ph += fp
+        acc[t, 0] += ax
+        acc[t, 1] += ay
+        acc[t, 2] += az
+        phi[t] = ph
 
 
 class SelfGravity(Effect):
@@ -306,28 +333,32 @@ class SelfGravity(Effect):
         ag = np.zeros((dom.hi - dom.lo, 3))
         phi = s["phi"][own]
         if p.method == "direct":
-            direct_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, self.soft, p.epsilon, p.G,
-                           ag, phi)
+            direct_gravity(s["pos"], s["mass"], hg, ctx.targets, self.soft, p.epsilon, p.G, ag, phi)
         else:
             t = ctx.tree
             hgmax = np.empty(t.n_nodes)
             from parsph.tree.octree import node_hmax
 
             node_hmax(t.start, t.end, t.next, t.leaf, hg, hgmax)
+            hlo, hhi = node_hboxes(t.start, t.end, t.next, t.leaf, s["pos"], hg)
             M, com, Q, size = node_moments(t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi,
                                            s["pos"], s["mass"])
             crit = GEOMETRIC if p.criterion == "geometric" else RELATIVE
-            aold = np.sqrt(np.einsum("ij,ij->i", s["agrav"][own], s["agrav"][own]))
+            aold = np.sqrt(np.einsum("ij,ij->i", s["agrav"], s["agrav"]))
             if crit == RELATIVE and not ctx.h_valid:
                 # first evaluation: no |a_old| yet; a geometric walk provides it
                 tree_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, t.start, t.end, t.next,
-                             t.leaf, t.box_lo, t.box_hi, hgmax, M, com, Q, size, 0.5, GEOMETRIC,
+                             t.leaf, t.box_lo, t.box_hi, hlo, hhi, hgmax, M, com, Q, size, 0.5,
+                             GEOMETRIC,
                              p.alpha, aold, p.quadrupole, self.soft, p.epsilon, p.G, ag, phi,
                              GROUP_SIZE)
-                aold = np.sqrt(np.einsum("ij,ij->i", ag, ag))
+                s["agrav"][own] = ag
+                dom.share(s["agrav"])
+                aold = np.sqrt(np.einsum("ij,ij->i", s["agrav"], s["agrav"]))
                 ag[:] = 0.0
             tree_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, t.start, t.end, t.next, t.leaf,
-                         t.box_lo, t.box_hi, hgmax, M, com, Q, size, p.theta, crit, p.alpha, aold,
+                         t.box_lo, t.box_hi, hlo, hhi, hgmax, M, com, Q, size, p.theta, crit,
+                         p.alpha, aold,
                          p.quadrupole, self.soft, p.epsilon, p.G, ag, phi, GROUP_SIZE)
         s["agrav"][own] = ag
         s["acc"][own] += ag

@@ -167,6 +167,44 @@ def node_hmax(start, end, nxt, leaf, h, out):
         out[i] = m
 
 
+@njit(cache=True)
+def node_hboxes(start, end, nxt, leaf, pos, h):
+    """Bounding boxes of the particles' spheres of radius h, bottom-up: a point
+    farther than h_i from a node's h-box is outside every kernel overlap
+    r < h_i + h_j with the node's particles (tighter than box + max h when one
+    particle has a large h)."""
+    nn = start.size
+    lo = np.empty((nn, 3))
+    hi = np.empty((nn, 3))
+    for i in range(nn - 1, -1, -1):
+        for k in range(3):
+            lo[i, k] = np.inf
+            hi[i, k] = -np.inf
+        if leaf[i]:
+            for j in range(start[i], end[i]):
+                for k in range(3):
+                    lo[i, k] = min(lo[i, k], pos[j, k] - h[j])
+                    hi[i, k] = max(hi[i, k], pos[j, k] + h[j])
+        else:
+            c = i + 1
+            while c < nxt[i]:
+                for k in range(3):
+                    lo[i, k] = min(lo[i, k], lo[c, k])
+                    hi[i, k] = max(hi[i, k], hi[c, k])
+                c = nxt[c]
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def box_box_dist2_2(alo, ahi, a, blo, bhi, b) -> float:
+    """Squared distance between box a of (alo, ahi) and box b of (blo, bhi), open axes."""
+    d2 = 0.0
+    for k in range(3):
+        g = max(0.0, blo[b, k] - ahi[a, k], alo[a, k] - bhi[b, k])
+        d2 += g * g
+    return d2
+
+
 @njit(cache=True, inline="always")
 def min_image(dx: float, period: float) -> float:
     """Shortest periodic separation along one axis (period 0: open axis)."""

@@ -203,7 +203,7 @@ def neighbour_lists(pos, h, targets, support, start, end, nxt, leaf, box_lo, box
 
 # ---- group walks: one tree walk per leaf, shared by the leaf's particles ----
 
-GROUP_SIZE = 32
+GROUP_SIZE = 64
 
 
 @njit(cache=True)

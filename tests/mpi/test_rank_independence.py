@@ -14,8 +14,11 @@ CASES = {
                                        "viscosity.balsara=true"]),
     "box_iterative_gaussian": ("box", ["initial.n=10", "run.max_steps=10", "hydro.n_neigh=40",
                                        "hydro.h_method=iterative", "hydro.kernel=gaussian"]),
+    "evrard": ("evrard", ["initial.n=1000", "run.max_steps=20"]),
+    "plummer_relative": ("plummer", ["initial.n=1000", "run.max_steps=20",
+                                     "gravity.criterion=relative"]),
 }
-FIELDS = ("pos", "vel", "u", "h", "rho", "acc")
+FIELDS = ("pos", "vel", "u", "h", "rho", "acc", "phi")
 
 
 def simulate(name, sets, comm, tmp):
