@@ -165,13 +165,10 @@ class Simulation:
     # ---- one force evaluation --------------------------------------------
     def evaluate(self, vel: np.ndarray, u: np.ndarray | None) -> None:
         """All stages at the current positions, with velocities (and u) at the force time."""
-        from parsph.tree.octree import _node_boxes
-
         ctx = self.ctx
         ctx.vel, ctx.u = vel, u
         with self.timers("tree"):
-            t = ctx.tree
-            t.box_lo, t.box_hi = _node_boxes(t.start, t.end, t.next, t.leaf, self.store["pos"])
+            ctx.tree.refit(self.store["pos"])
         accumulated = {f for e in self.effects for f in getattr(e, "accumulates", ())}
         own = self.domain.owned
         for name in accumulated:

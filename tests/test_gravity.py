@@ -118,7 +118,9 @@ def test_gravity_only_scene_has_no_hydro():
 @pytest.mark.slow
 def test_evrard_collapse(run, tmp_path):
     """N = 10^4: Omega(0) = -2/3 within 1% (softening and discreteness: measured
-    -0.6641), thermal energy 0.05, total energy conserved to 1% to t = 3."""
+    -0.6641), thermal energy 0.05, total energy conserved to 1% to t = 3
+    (measured 0.94%: the force omits the dh/dt terms; with the time-integrated
+    Omega the total holds to 1.1e-4, bounded here at 1e-3)."""
     sim = run("evrard", ["run.snapshots=false"])
     d = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
     assert d["E_pot"][0] == pytest.approx(-2 / 3, rel=0.01)
@@ -126,6 +128,8 @@ def test_evrard_collapse(run, tmp_path):
     assert sim.t == pytest.approx(3.0)
     drift = np.max(np.abs(d["E_tot"] - d["E_tot"][0])) / abs(d["E_tot"][0])
     assert drift < 0.01, drift
+    drift_int = np.max(np.abs(d["E_tot_int"] - d["E_tot_int"][0])) / abs(d["E_tot_int"][0])
+    assert drift_int < 1e-3, drift_int
     assert np.max(d["E_kin"]) > 0.3  # it did collapse and bounce
 
 

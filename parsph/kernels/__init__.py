@@ -75,18 +75,23 @@ def dw_shape(q: float, kernel: int) -> float:
 
 
 @njit(cache=True, inline="always")
+def _hinv_pow(h: float, dim: int) -> tuple[float, float]:
+    """(1/h, 1/h^dim)."""
+    hinv = 1.0 / h
+    return hinv, hinv if dim == 1 else (hinv * hinv if dim == 2 else hinv * hinv * hinv)
+
+
+@njit(cache=True, inline="always")
 def kernel_w(r: float, h: float, dim: int, norm: float, kernel: int) -> float:
     """W(r, h)."""
-    hinv = 1.0 / h
-    hd = hinv if dim == 1 else (hinv * hinv if dim == 2 else hinv * hinv * hinv)
+    hinv, hd = _hinv_pow(h, dim)
     return norm * hd * w_shape(r * hinv, kernel)
 
 
 @njit(cache=True, inline="always")
 def kernel_dw(r: float, h: float, dim: int, norm: float, kernel: int) -> float:
     """dW/dr at (r, h)."""
-    hinv = 1.0 / h
-    hd = hinv if dim == 1 else (hinv * hinv if dim == 2 else hinv * hinv * hinv)
+    hinv, hd = _hinv_pow(h, dim)
     return norm * hd * hinv * dw_shape(r * hinv, kernel)
 
 

@@ -13,9 +13,9 @@ import math
 import numpy as np
 from numba import njit
 
-from parsph.kernels import kernel_dw, kernel_w
-from parsph.tree.octree import min_image
 from parsph.effects import Effect
+from parsph.kernels import kernel_dw, kernel_w
+from parsph.tree.octree import pair_offset
 
 
 @njit(cache=True)
@@ -32,9 +32,7 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
         cz = 0.0
         for n in range(off[t], off[t + 1]):
             j = idx[n]
-            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            dx, dy, dz = pair_offset(pos, i, j, period)
             r = math.sqrt(dx * dx + dy * dy + dz * dz)
             hij = 0.5 * (h[i] + h[j])
             s += mass[j] * kernel_w(r, hij, dim, norm, kernel)

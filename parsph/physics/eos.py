@@ -8,6 +8,7 @@ The last two are barotropic: the scene has no u field and no energy equation.
 from __future__ import annotations
 
 import numpy as np
+
 from parsph.effects import Effect
 
 

@@ -32,9 +32,9 @@ import math
 import numpy as np
 from numba import njit
 
+from parsph.effects import Effect
 from parsph.tree.octree import box_box_dist2_2, box_dist2, node_hboxes
 from parsph.tree.search import groups_of_range
-from parsph.effects import Effect
 
 NONE, PLUMMER, KERNEL = 0, 1, 2
 SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}

@@ -16,10 +16,10 @@ import math
 import numpy as np
 from numba import njit
 
+from parsph.effects import Effect
 from parsph.kernels import kernel_dw
 from parsph.physics.viscosity import mg_viscosity
-from parsph.tree.octree import min_image
-from parsph.effects import Effect
+from parsph.tree.octree import pair_offset
 
 
 @njit(cache=True)
@@ -42,9 +42,7 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
             j = idx[n]
             if j == i:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+            dx, dy, dz = pair_offset(pos, i, j, period)
             r2 = dx * dx + dy * dy + dz * dz
             if r2 == 0.0:
                 continue  # coincident particles: grad W vanishes by symmetry

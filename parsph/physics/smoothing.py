@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
 from parsph.effects import Effect
+from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
 
 
 def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float,

@@ -39,6 +39,10 @@ class Tree:
     def n_nodes(self) -> int:
         return self.start.size
 
+    def refit(self, pos: np.ndarray) -> None:
+        """Tight boxes for the current positions (the topology stays)."""
+        self.box_lo, self.box_hi = node_boxes(self.start, self.end, self.next, self.leaf, pos)
+
     def set_hmax(self, h: np.ndarray) -> None:
         node_hmax(self.start, self.end, self.next, self.leaf, h, self.hmax)
 
@@ -46,7 +50,7 @@ class Tree:
 def build_tree(keys: np.ndarray, pos: np.ndarray, leaf_size: int = 8) -> Tree:
     """Build the octree of key-sorted particles ``keys`` at positions ``pos``."""
     start, end, nxt, leaf, depth = _build_topology(keys, leaf_size)
-    box_lo, box_hi = _node_boxes(start, end, nxt, leaf, pos)
+    box_lo, box_hi = node_boxes(start, end, nxt, leaf, pos)
     return Tree(start, end, nxt, leaf, depth, box_lo, box_hi, np.zeros(start.size))
 
 
@@ -126,28 +130,9 @@ def _build_topology(keys, leaf_size):
     return start, end, nxt, leaf, depth
 
 
-@njit(cache=True)
-def _node_boxes(start, end, nxt, leaf, pos):
-    nn = start.size
-    lo = np.empty((nn, 3))
-    hi = np.empty((nn, 3))
-    for i in range(nn - 1, -1, -1):
-        for k in range(3):
-            lo[i, k] = np.inf
-            hi[i, k] = -np.inf
-        if leaf[i]:
-            for j in range(start[i], end[i]):
-                for k in range(3):
-                    lo[i, k] = min(lo[i, k], pos[j, k])
-                    hi[i, k] = max(hi[i, k], pos[j, k])
-        else:
-            c = i + 1
-            while c < nn and c < nxt[i]:
-                for k in range(3):
-                    lo[i, k] = min(lo[i, k], lo[c, k])
-                    hi[i, k] = max(hi[i, k], hi[c, k])
-                c = nxt[c]
-    return lo, hi
+def node_boxes(start, end, nxt, leaf, pos):
+    """Tight bounding boxes of every node's particles."""
+    return node_hboxes(start, end, nxt, leaf, pos, np.zeros(pos.shape[0]))
 
 
 @njit(cache=True)
@@ -242,11 +227,18 @@ def box_dist2(x0, x1, x2, box_lo, box_hi, node, period) -> float:
 
 
 @njit(cache=True, inline="always")
+def pair_offset(pos, i, j, period) -> tuple[float, float, float]:
+    """x_i - x_j, minimum image on periodic axes: the one formula every pair
+    loop uses, so that a pair's separation has the same bits everywhere."""
+    return (min_image(pos[i, 0] - pos[j, 0], period[0]),
+            min_image(pos[i, 1] - pos[j, 1], period[1]),
+            min_image(pos[i, 2] - pos[j, 2], period[2]))
+
+
+@njit(cache=True, inline="always")
 def pair_dist2(pos, i, j, period) -> float:
     """Squared minimum-image distance between particles i and j."""
-    dx = min_image(pos[i, 0] - pos[j, 0], period[0])
-    dy = min_image(pos[i, 1] - pos[j, 1], period[1])
-    dz = min_image(pos[i, 2] - pos[j, 2], period[2])
+    dx, dy, dz = pair_offset(pos, i, j, period)
     return dx * dx + dy * dy + dz * dz
 
 

@@ -13,9 +13,8 @@ from parsph.tree.octree import box_box_dist2, box_dist2, pair_dist2
 
 
 @njit(cache=True, inline="always")
-def _sift_down(heap, k):
-    """Restore the max-heap property from the root after heap[0] was replaced."""
-    p = 0
+def _sift_down(heap, k, p=0):
+    """Restore the max-heap property below position p (the root by default)."""
     while True:
         c = 2 * p + 1
         if c >= k:
@@ -32,18 +31,7 @@ def _sift_down(heap, k):
 @njit(cache=True)
 def _heapify(heap, k):
     for s in range(k // 2 - 1, -1, -1):
-        p = s
-        while True:
-            c = 2 * p + 1
-            if c >= k:
-                break
-            if c + 1 < k and heap[c + 1] > heap[c]:
-                c += 1
-            if heap[c] > heap[p]:
-                heap[c], heap[p] = heap[p], heap[c]
-                p = c
-            else:
-                break
+        _sift_down(heap, k, s)
 
 
 @njit(cache=True)
