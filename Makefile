@@ -23,7 +23,7 @@ warmup: setup
 	@$(VENV)/bin/parsph warmup
 
 run: setup warmup
-	$(MPIRUN) $(MPIFLAGS) -n $(NP) $(VENV)/bin/parsph run $(SCENE) --out runs/$(or $(SCENE),default)
+	$(MPIRUN) $(MPIFLAGS) -n $(NP) $(VENV)/bin/parsph run $(SCENE) --out runs/$(or $(SCENE),default) --overwrite
 
 test: setup warmup test-serial test-mpi
 

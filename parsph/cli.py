@@ -22,6 +22,8 @@ def _parser() -> argparse.ArgumentParser:
     scene_args(p, optional=True)
     p.add_argument("--out", default=None, help="output folder (default runs/<run.name>)")
     p.add_argument("--quiet", action="store_true", help="no step lines or progress bar")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the outputs of an earlier run in the output folder")
     p = sub.add_parser("check", help="validate a scene and exit")
     scene_args(p)
     p = sub.add_parser("info", help="print the assembled pipeline of a scene")
@@ -118,7 +120,8 @@ def _dispatch(args, comm) -> int:
         if comm.Get_rank() == 0:
             print(format_pipeline(sim))
         return 0
-    sim = Simulation(scene, comm=comm, out_dir=args.out, quiet=args.quiet)
+    sim = Simulation(scene, comm=comm, out_dir=args.out, quiet=args.quiet,
+                     overwrite=args.overwrite)
     sim.run()
     return 0
 

@@ -46,7 +46,7 @@ class ForceContext:
     support: float = 2.0
     viscosity: tuple | None = None
     balsara: np.ndarray | None = None
-    h_valid: bool = False  # False until h has been set once (iterative h needs a start)
+    evaluated: bool = False  # True after the first evaluation (iterative h and |a_old| need one)
     nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
     cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
 
@@ -68,7 +68,8 @@ class Simulation:
     """One run of one scene on the ranks of ``comm``."""
 
     def __init__(self, scene, comm=None, out_dir: str | Path | None = None,
-                 quiet: bool = False, store: ParticleStore | None = None) -> None:
+                 quiet: bool = False, store: ParticleStore | None = None,
+                 overwrite: bool = True) -> None:
         from parsph.io.output import RunOutput
 
         self.scene = scene
@@ -89,7 +90,7 @@ class Simulation:
         self.dt_next = 0.0
         self.dt_history: list[float] = []
         self.units = Units()
-        self.output = RunOutput(self, out_dir, quiet=quiet)
+        self.output = RunOutput(self, out_dir, quiet=quiet, overwrite=overwrite)
 
     # ---- set-up ---------------------------------------------------------
     def _declared_fields(self) -> list[str]:
@@ -188,7 +189,7 @@ class Simulation:
         with self.timers("exchange"):
             for name in sorted(accumulated):
                 self.domain.share(self.store[name])
-        ctx.h_valid = True
+        ctx.evaluated = True
 
     # ---- time step ------------------------------------------------------
     def timestep(self) -> float:

@@ -74,3 +74,13 @@ def test_mpirun_two_ranks_same_bits(tmp_path):
     with h5py.File(tmp_path / "one/snap_0001.h5") as a, h5py.File(tmp_path / "two/snap_0001.h5") as b:
         for ds in ("Coordinates", "Velocities", "InternalEnergy", "SmoothingLength", "Density"):
             assert np.array_equal(a["PartType0"][ds][...], b["PartType0"][ds][...]), ds
+
+
+def test_run_refuses_to_overwrite(tmp_path):
+    args = PARSPH + ["run", "sod", "--out", str(tmp_path), "--quiet", "--set", "run.t_end=0.001"]
+    assert subprocess.run(args, capture_output=True, timeout=120).returncode == 0
+    stamp = (tmp_path / "snap_0000.h5").stat().st_mtime_ns
+    p = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 3 and "--overwrite" in p.stderr
+    assert (tmp_path / "snap_0000.h5").stat().st_mtime_ns == stamp
+    assert subprocess.run(args + ["--overwrite"], capture_output=True, timeout=120).returncode == 0

@@ -14,11 +14,14 @@ from parsph.timers import PHASES
 
 
 class RunOutput:
-    def __init__(self, sim, out_dir, quiet: bool = False) -> None:
+    def __init__(self, sim, out_dir, quiet: bool = False, overwrite: bool = True) -> None:
         self.sim = sim
         self.root = sim.domain.is_root
         self.quiet = quiet or not self.root
         self.dir = Path(out_dir) if out_dir is not None else Path("runs") / sim.scene.run.name
+        if not overwrite and (any(self.dir.glob("snap_*.h5")) or (self.dir / "diagnostics.csv").exists()):
+            raise RunError(f"the output folder '{self.dir}' already holds a run: choose another "
+                           "--out, or pass --overwrite to replace it")
         self.snap_index = 0
         self.next_time = 0.0
         self.last_snap_step = -1

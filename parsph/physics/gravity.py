@@ -345,7 +345,7 @@ class SelfGravity(Effect):
                                            s["pos"], s["mass"])
             crit = GEOMETRIC if p.criterion == "geometric" else RELATIVE
             aold = np.sqrt(np.einsum("ij,ij->i", s["agrav"], s["agrav"]))
-            if crit == RELATIVE and not ctx.h_valid:
+            if crit == RELATIVE and not ctx.evaluated:
                 # first evaluation: no |a_old| yet; a geometric walk provides it
                 tree_gravity(s["pos"], s["mass"], hg, dom.lo, dom.hi, t.start, t.end, t.next,
                              t.leaf, t.box_lo, t.box_hi, hlo, hhi, hgmax, M, com, Q, size, 0.5,

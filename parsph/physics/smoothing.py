@@ -86,8 +86,8 @@ class SmoothingLength(Effect):
     def smoothing(self, ctx) -> None:
         s, t = ctx.store, ctx.targets
         own = ctx.domain.owned
-        if self.method == "exact" or not ctx.h_valid:
-            guess = s["h"][own] if ctx.h_valid else None
+        if self.method == "exact" or not ctx.evaluated:
+            guess = s["h"][own] if ctx.evaluated else None
             s["h"][own] = exact_h(s["pos"], t, self.n_neigh, ctx.tree, ctx.period,
                                   self.h_factor, self.h_min, guess, ctx)
         else:
