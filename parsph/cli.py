@@ -24,6 +24,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no step lines or progress bar")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the outputs of an earlier run in the output folder")
+    p.add_argument("--restart", default=None, metavar="CHECKPOINT",
+                   help="continue from a checkpoint (on any number of ranks); --set may change "
+                        "keys such as run.t_end; output goes to the checkpoint's folder unless --out")
     p = sub.add_parser("check", help="validate a scene and exit")
     scene_args(p)
     p = sub.add_parser("info", help="print the assembled pipeline of a scene")
@@ -31,7 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("scenes", help="list the scene catalogue")
     p = sub.add_parser("bench", help="time the standard benchmark cases")
     p.add_argument("case", nargs="?", default="hydro_box",
-                   help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000)")
+                   help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000), "
+                        "snapshot (writer throughput, 100^3)")
     p.add_argument("--steps", type=int, default=5, help="timed steps (after one warm-up step)")
     p.add_argument("--n", type=int, default=None,
                    help="lattice points per axis (hydro_box, sedov) or particles (evrard)")
@@ -70,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dispatch(args, comm) -> int:
+    from parsph.errors import SceneError
     from parsph.scene import catalogue, load_scene, scene_description
 
     if args.command == "scenes":
@@ -107,6 +112,15 @@ def _dispatch(args, comm) -> int:
 
         run_bench(args.case, n=args.n, steps=args.steps, json_path=args.json, comm=comm,
                   sets=args.set)
+        return 0
+    if args.command == "run" and args.restart:
+        from parsph.engine import Simulation
+
+        if args.scene:
+            raise SceneError("give either a scene or --restart CHECKPOINT, not both")
+        sim = Simulation.from_checkpoint(args.restart, comm=comm, out_dir=args.out,
+                                         sets=args.set, quiet=args.quiet)
+        sim.run()
         return 0
     scene = load_scene(args.scene, args.set)
     if args.command == "check":

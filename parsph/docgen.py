@@ -24,6 +24,10 @@ TABLE_DOCS = {
            "barotropic.",
     "viscosity": "Artificial viscosity (Monaghan & Gingold 1983), a term of the force loop.",
     "integrator": "Time integration and time-step criteria.",
+    "gravity": "Self-gravity: Barnes-Hut tree or direct summation, softening, opening criterion.",
+    "checkpoint": "Checkpoints for restarts. A checkpoint is also written on SIGTERM or SIGUSR1 "
+                  "(what batch systems send before the wall-clock limit), after which the run "
+                  "exits with status 0.",
 }
 
 

@@ -48,6 +48,15 @@ class Effect:
     def timestep(self, ctx) -> float:
         return math.inf
 
+    def state(self) -> dict:
+        """What a checkpoint must keep of the effect besides particle fields: numbers
+        that are this rank's shares of additive totals. A checkpoint stores their sums
+        over the ranks; a restart hands the totals to rank 0 and zeros to the others."""
+        return {}
+
+    def set_state(self, state: dict) -> None:
+        pass
+
     def energies(self, ctx) -> dict[str, float]:
         return {}
 

@@ -62,6 +62,7 @@ class RunResult:
     wall: float
     updates_per_second: float
     dt_history: list = field(default_factory=list)
+    stopped: str = "end"  # or "signal": a checkpoint was written and the run stopped
 
 
 class Simulation:
@@ -85,10 +86,13 @@ class Simulation:
         self.store = store if store is not None else self._initial_store()
         self.domain.decompose(self.store.n)
         self.ctx = ForceContext(self.store, self.domain, self.period)
+        for e in self.effects:  # static options (kernel, viscosity terms) the time step reads too
+            e.prepare(self.ctx)
         self.t = 0.0
         self.step_count = 0
         self.dt_next = 0.0
         self.dt_history: list[float] = []
+        self.restarted = False
         self.units = Units()
         self.output = RunOutput(self, out_dir, quiet=quiet, overwrite=overwrite)
 
@@ -110,7 +114,8 @@ class Simulation:
         store = ParticleStore(n, self.fields)
         for k, v in data.items():
             store[k] = v
-        store["id"] = np.arange(n, dtype=np.int64)
+        if "id" not in data:
+            store["id"] = np.arange(n, dtype=np.int64)
         self.wrap_periodic(store["pos"])
         return store
 
@@ -225,7 +230,8 @@ class Simulation:
         while True:
             dt = min(self.timestep(), t_stop - self.t)
             if not dt >= self.scene.integrator.dt_min:
-                raise RunError(self.output.dt_collapse_message(dt))
+                snap = self.output.diagnostic_snapshot("dt_collapse")
+                raise RunError(self.output.dt_collapse_message(dt, snap))
             self.sort_and_build()
             accepted, suggestion = self.integrator.step(self, dt)
             self.dt_next = suggestion
@@ -240,6 +246,7 @@ class Simulation:
         return dt
 
     def check_finite(self) -> None:
+        """Stop with a diagnosis and a diagnostic snapshot at the first non-finite value."""
         s, own = self.store, self.domain.owned
         bad = None
         for name in ("pos", "vel", "acc", "h", "rho", "u"):
@@ -248,26 +255,102 @@ class Simulation:
                 ok = np.isfinite(arr) if arr.ndim == 1 else np.isfinite(arr).all(axis=1)
                 if not ok.all():
                     i = int(np.flatnonzero(~ok)[0])
-                    bad = (name, int(s["id"][own][i]), int((~ok).sum()))
+                    bad = (name, int((~ok).sum()), int(s["id"][own][i]),
+                           s["pos"][own][i].tolist(), float(s["h"][own][i]) if "h" in s else 0.0)
                     break
-        if self.domain.any(bad is not None):
-            raise RunError(self.output.non_finite_message(bad))
+        found = [b for b in self.domain.allgather(bad) if b is not None]
+        if found:
+            name = found[0][0]
+            count = sum(b[1] for b in found if b[0] == name)
+            snap = self.output.diagnostic_snapshot("non_finite")
+            raise RunError(self.output.non_finite_message(found[0], count, snap))
 
+    # ---- checkpoints -----------------------------------------------------
+    def checkpoint_state(self) -> dict:
+        """The run state, the same on every rank (collective: effect shares are summed)."""
+        effects = {e.name: {k: float(self.domain.sum(float(v))) for k, v in e.state().items()}
+                   for e in self.effects}
+        return {"t": self.t, "step_count": self.step_count, "dt_next": self.dt_next,
+                "dt_history": self.dt_history, "output": self.domain.bcast(self.output.state()),
+                "effects": effects}
+
+    @classmethod
+    def from_checkpoint(cls, path, comm=None, out_dir=None, sets=None, quiet=False) -> "Simulation":
+        """A simulation continuing from a checkpoint, on any number of ranks."""
+        from parsph.io.checkpoint import read_checkpoint
+        from parsph.scene import apply_overrides, build_scene
+
+        source, state, fields = read_checkpoint(path)
+        scene = build_scene(apply_overrides(source, sets or []))
+        n = fields["pos"].shape[0]
+        names = [k for k in fields]
+        store = ParticleStore(n, names)
+        for k, v in fields.items():
+            store[k] = v
+        sim = cls(scene, comm=comm, out_dir=out_dir if out_dir is not None else Path(path).parent,
+                  quiet=quiet, store=store, overwrite=True)
+        store.keep_only(sim.fields)
+        missing = set(sim.fields) - set(names)
+        if missing:
+            raise RunError(f"checkpoint '{path}' lacks the fields {sorted(missing)} that the "
+                           "(overridden) scene needs")
+        sim.t, sim.step_count, sim.dt_next = state["t"], state["step_count"], state["dt_next"]
+        sim.dt_history = list(state["dt_history"])
+        for e in sim.effects:
+            totals = state["effects"].get(e.name, {})
+            e.set_state({k: v if sim.domain.is_root else 0.0 for k, v in totals.items()})
+        sim.output.set_state(state["output"], restart_from=Path(path))
+        sim.ctx.evaluated = True
+        sim.restarted = True
+        return sim
+
+    # ---- the run --------------------------------------------------------
     def run(self) -> RunResult:
+        """Initialise (unless restarted) and advance to t_end, max_steps or a signal."""
         wall0 = time.perf_counter()
-        self.initialise()
-        rp = self.scene.run
-        n_updates = 0
+        if not self.restarted:
+            self.initialise()
+        else:
+            self.output.start(first_eval_seconds=0.0)
         try:
-            while self.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and self.step_count >= rp.max_steps):
-                step_t0 = time.perf_counter()
-                self.step()
-                n_updates += self.store.n * self.integrator.evaluations_per_step
-                self.output.after_step(time.perf_counter() - step_t0)
+            n_updates, stopped = self.advance()
         finally:
             self.output.close()
         wall = time.perf_counter() - wall0
         steps_s = self.output.step_seconds
         rate = n_updates / steps_s if steps_s > 0 else math.nan
         self.output.summary(wall, rate)
-        return RunResult(self.step_count, self.t, wall, rate, list(self.dt_history))
+        return RunResult(self.step_count, self.t, wall, rate, list(self.dt_history), stopped)
+
+    def advance(self) -> tuple[int, str]:
+        """The step loop; returns (particle updates, why it stopped)."""
+        import signal
+
+        rp = self.scene.run
+        n_updates = 0
+        caught = []
+        handlers = {}
+        for sig in (signal.SIGTERM, signal.SIGUSR1):
+            try:
+                handlers[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+            except ValueError:  # not the main thread: no signal handling
+                pass
+        try:
+            while self.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and
+                                                           self.step_count >= rp.max_steps):
+                step_t0 = time.perf_counter()
+                self.step()
+                n_updates += self.store.n * self.integrator.evaluations_per_step
+                self.output.after_step(time.perf_counter() - step_t0)
+                if self.domain.any(bool(caught)):
+                    path = self.output.checkpoint()
+                    self.output.log(f"parsph: signal received: checkpoint {path} written at step "
+                                    f"{self.step_count}, t = {self.t:.6g}; continue with "
+                                    f"'parsph run --restart {path}'")
+                    return n_updates, "signal"
+                if self.output.checkpoint_due():
+                    self.output.checkpoint()
+        finally:
+            for sig, h in handlers.items():
+                signal.signal(sig, h)
+        return n_updates, "end"

@@ -70,6 +70,10 @@ class ParticleStore:
     def names(self) -> list[str]:
         return list(self._arrays)
 
+    def keep_only(self, names) -> None:
+        """Drop every field not in ``names``."""
+        self._arrays = {k: v for k, v in self._arrays.items() if k in names}
+
     def permute(self, order: np.ndarray) -> None:
         """Reorder every field by the permutation ``order``."""
         for name, arr in self._arrays.items():

@@ -117,6 +117,14 @@ class GravityParams:
     quadrupole: bool = param(True, "add node quadrupoles to the monopoles")
 
 
+@dataclass(frozen=True)
+class CheckpointParams:
+    every_steps: int = param(0, "write a checkpoint every this many steps (0: off)", min=0)
+    every_minutes: float = param(0.0, "write a checkpoint every this many minutes of wall "
+                                 "clock (0: off)", unit="minutes", min=0.0)
+    keep: int = param(2, "how many of the newest checkpoints to keep", min=1)
+
+
 #: scene tables that map directly onto one parameter dataclass
 TABLES: dict[str, type] = {
     "run": RunParams,
@@ -126,6 +134,7 @@ TABLES: dict[str, type] = {
     "viscosity": ViscosityParams,
     "integrator": IntegratorParams,
     "gravity": GravityParams,
+    "checkpoint": CheckpointParams,
 }
 OPTIONAL_TABLES = ("hydro", "eos", "viscosity", "gravity")
 ALL_TABLES = tuple(TABLES) + ("initial",)
@@ -138,6 +147,7 @@ class Scene:
     initial_kind: str
     initial: Any  # the generator's parameter dataclass
     integrator: IntegratorParams
+    checkpoint: CheckpointParams = CheckpointParams()
     hydro: HydroParams | None = None
     eos: EosParams | None = None
     viscosity: ViscosityParams | None = None
@@ -262,6 +272,7 @@ def build_scene(raw: dict) -> Scene:
     scene = Scene(run=tables.get("run", RunParams()), domain=tables.get("domain", DomainParams()),
                   initial_kind=kind, initial=ic_params,
                   integrator=tables.get("integrator", IntegratorParams()),
+                  checkpoint=tables.get("checkpoint", CheckpointParams()),
                   hydro=tables.get("hydro"), eos=tables.get("eos"),
                   viscosity=tables.get("viscosity"), gravity=tables.get("gravity"),
                   source=copy.deepcopy(raw))

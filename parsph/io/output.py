@@ -5,9 +5,12 @@ from __future__ import annotations
 import csv
 import math
 import sys
+import time
 from pathlib import Path
 
+
 from parsph.errors import RunError
+from parsph.io.checkpoint import checkpoint_name, prune_checkpoints, write_checkpoint
 from parsph.io.diagnostics import columns, conserved
 from parsph.io.snapshot import snapshot_fields, write_snapshot
 from parsph.timers import PHASES
@@ -28,6 +31,8 @@ class RunOutput:
         self._files = []
         self._bar = None
         self.step_seconds = 0.0
+        self.restart_from = None
+        self.last_checkpoint_wall = time.monotonic()
 
     # ---- helpers --------------------------------------------------------
     def log(self, text: str) -> None:
@@ -42,11 +47,26 @@ class RunOutput:
         return [ds for _, ds in snapshot_fields(self.sim.fields)]
 
     def _open_csv(self, name: str, header) -> csv.writer:
-        f = open(self.dir / name, "w", newline="")
+        """A CSV log with a header row; on a restart, appended to without one."""
+        append = self.restart_from is not None and (self.dir / name).exists()
+        f = open(self.dir / name, "a" if append else "w", newline="")
         self._files.append(f)
         w = csv.writer(f)
-        w.writerow(header)
+        if not append:
+            w.writerow(header)
         return w
+
+    # ---- restart state --------------------------------------------------
+    def state(self) -> dict:
+        return {"snap_index": self.snap_index, "next_time": self.next_time,
+                "last_snap_step": self.last_snap_step, "step_seconds": self.step_seconds}
+
+    def set_state(self, state: dict, restart_from) -> None:
+        self.snap_index = state["snap_index"]
+        self.next_time = state["next_time"]
+        self.last_snap_step = state["last_snap_step"]
+        self.step_seconds = state["step_seconds"]
+        self.restart_from = restart_from
 
     # ---- lifecycle --------------------------------------------------------
     def start(self, first_eval_seconds: float) -> None:
@@ -66,13 +86,18 @@ class RunOutput:
         self.log(f"parsph: scene '{sim.scene.run.name}', {sim.store.n} particles, "
                  f"{sim.domain.size} rank(s), dim {sim.scene.domain.dim}, output in {self.dir}")
         self.log("  effects: " + ", ".join(p["effects"]) + f"; integrator {p['integrator']}")
-        self.log(f"  first force evaluation {first_eval_seconds:.2f} s "
-                 "(includes numba compilation unless cached)")
         rp = sim.scene.run
-        self.next_time = rp.output_every if rp.output_every > 0 else rp.t_end
-        self._diagnostics_row(0.0)
-        if rp.snapshots:
-            self._snapshot()
+        if self.restart_from is not None:
+            self.log(f"  restarted from {self.restart_from} at step {sim.step_count}, "
+                     f"t = {sim.t:.6g}")
+            self.last = conserved(sim)
+        else:
+            self.log(f"  first force evaluation {first_eval_seconds:.2f} s "
+                     "(includes numba compilation unless cached)")
+            self.next_time = rp.output_every if rp.output_every > 0 else rp.t_end
+            self._diagnostics_row(0.0)
+            if rp.snapshots:
+                self._snapshot()
         if not self.quiet:
             from tqdm import tqdm
 
@@ -141,6 +166,40 @@ class RunOutput:
             self.snap_index += 1
             self.last_snap_step = sim.step_count
 
+    def checkpoint_due(self) -> bool:
+        """Step or wall-clock cadence of [checkpoint]; rank 0's clock decides for all."""
+        cp, sim = self.sim.scene.checkpoint, self.sim
+        due = bool(cp.every_steps) and sim.step_count % cp.every_steps == 0
+        if cp.every_minutes > 0:
+            late = self.root and time.monotonic() - self.last_checkpoint_wall >= 60 * cp.every_minutes
+            due = sim.domain.any(late) or due
+        return due
+
+    def checkpoint(self) -> Path:
+        """Write a checkpoint now (collective) and keep the newest [checkpoint] keep."""
+        sim = self.sim
+        path = self.dir / checkpoint_name(sim.step_count)
+        with sim.timers("io"):
+            try:
+                write_checkpoint(path, sim)
+            except OSError as exc:
+                raise RunError(f"writing checkpoint {path} failed ({exc}); the earlier "
+                               "outputs are intact") from None
+            if self.root:
+                prune_checkpoints(self.dir, sim.scene.checkpoint.keep)
+        self.last_checkpoint_wall = time.monotonic()
+        return path
+
+    def diagnostic_snapshot(self, kind: str) -> Path | None:
+        """A snapshot of the state that stopped the run; None if it cannot be written."""
+        sim = self.sim
+        path = self.dir / f"diagnostic_{kind}_step{sim.step_count:08d}.h5"
+        try:
+            write_snapshot(path, sim)
+        except Exception:  # the diagnosis matters more than its snapshot
+            return None
+        return path
+
     def _diagnostics_row(self, dt: float) -> None:
         sim = self.sim
         c = conserved(sim)
@@ -151,19 +210,30 @@ class RunOutput:
                                 for k in self.columns])
 
     # ---- diagnoses ------------------------------------------------------
-    def dt_collapse_message(self, dt: float) -> str:
+    def dt_collapse_message(self, dt: float, snap) -> str:
         sim = self.sim
         return (f"the time step collapsed to {dt:.3e} (floor integrator.dt_min = "
                 f"{sim.scene.integrator.dt_min:.3e}) at step {sim.step_count}, t = {sim.t:.6g}; "
                 f"the smallest smoothing length is {self.last.get('h_min', 0):.3e} and the "
-                f"largest density {self.last.get('rho_max', 0):.3e}")
+                f"largest density {self.last.get('rho_max', 0):.3e}. "
+                + _snap_text(snap))
 
-    def non_finite_message(self, bad) -> str:
+    def non_finite_message(self, bad, count: int, snap) -> str:
         sim = self.sim
-        where = (f"field '{bad[0]}' of {bad[2]} particle(s), first ID {bad[1]}" if bad
-                 else "another rank's particles")
-        return (f"non-finite values at step {sim.step_count}, t = {sim.t:.6g}: {where}; "
-                f"last dt {sim.dt_history[-1] if sim.dt_history else 0:.3e}")
+        name, _, pid, pos, h = bad
+        last = sim.dt_history[-1] if sim.dt_history else 0.0
+        return (f"non-finite values in field '{name}' of {count} particle(s) after step "
+                f"{sim.step_count} (t = {sim.t:.6g}, last dt {last:.3e}); the first is particle "
+                f"ID {pid} at {_vec(pos)} with h = {h:.3e}. " + _snap_text(snap))
+
+
+def _snap_text(snap) -> str:
+    return (f"The state is in the diagnostic snapshot {snap}." if snap is not None
+            else "A diagnostic snapshot could not be written.")
+
+
+def _vec(v) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in v) + ")"
 
 
 def _json(obj) -> str:

@@ -77,8 +77,28 @@ class Domain:
             return out
         return self.comm.allreduce(x, op=MPI.SUM)
 
+    def all(self, flag: bool) -> bool:
+        return bool(self.comm.allreduce(bool(flag), op=MPI.LAND)) if self.size > 1 else bool(flag)
+
+    def owned_count(self) -> int:
+        return self.hi - self.lo
+
+    def owned_offset(self) -> int:
+        """Where this rank's slab starts in a global array: exclusive scan of the counts."""
+        if self.size == 1:
+            return 0
+        off = self.comm.exscan(self.owned_count(), op=MPI.SUM)
+        return 0 if off is None else int(off)
+
+    def n_total(self) -> int:
+        return int(self.comm.allreduce(self.owned_count(), op=MPI.SUM)) if self.size > 1 \
+            else self.owned_count()
+
     def any(self, flag: bool) -> bool:
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR)) if self.size > 1 else bool(flag)
+
+    def allgather(self, obj) -> list:
+        return self.comm.allgather(obj) if self.size > 1 else [obj]
 
     def bcast(self, obj):
         return self.comm.bcast(obj, root=0) if self.size > 1 else obj

@@ -391,6 +391,12 @@ class SelfGravity(Effect):
         self.omega_int -= 0.5 * dt * (self.work_prev + work)
         self.work_prev = work
 
+    def state(self) -> dict:
+        return {"omega_int": self.omega_int, "work_prev": self.work_prev}
+
+    def set_state(self, state: dict) -> None:
+        self.omega_int, self.work_prev = state["omega_int"], state["work_prev"]
+
     def energies(self, ctx) -> dict:
         s, own = ctx.store, ctx.domain.owned
         omega = 0.5 * float(np.sum(s["mass"][own] * s["phi"][own]))

@@ -1,0 +1,242 @@
+"""Snapshots, initial conditions from files, checkpoints, restarts and run safety."""
+import os
+import signal
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsph.engine import Simulation
+from parsph.errors import RunError, SceneError
+from parsph.io.checkpoint import read_checkpoint
+from parsph.scene import load_scene
+
+PARSPH = [sys.executable, "-m", "parsph"]
+
+
+def sim_of(name, sets, out):
+    return Simulation(load_scene(name, sets), comm=MPI.COMM_SELF, out_dir=out, quiet=True)
+
+
+def fields_equal(a, b, names=("pos", "vel", "u", "h", "rho", "acc")):
+    for n in names:
+        if n in a.store:
+            assert np.array_equal(a.store[n], b.store[n]), n
+
+
+# ---- initial conditions from HDF5 ------------------------------------------
+
+def file_ics(path, tmp_path, sets=()):
+    return sim_of("sod", ["initial=off", "initial.kind=file", f"initial.file={path}"] + list(sets),
+                  tmp_path / "from_file")
+
+
+def test_snapshot_is_valid_initial_conditions(tmp_path):
+    first = sim_of("sod", ["run.t_end=0.005"], tmp_path / "a")
+    first.run()
+    again = file_ics(tmp_path / "a" / "snap_0001.h5", tmp_path)
+    order = np.argsort(again.store["id"])
+    ref = np.argsort(first.store["id"])
+    assert np.array_equal(again.store["pos"][order], first.store["pos"][ref])
+    assert np.array_equal(again.store["u"][order], first.store["u"][ref])
+
+
+@pytest.mark.parametrize("damage,expect", [
+    (lambda g: g.__delitem__("Velocities"), "missing dataset /PartType0/Velocities"),
+    (lambda g: g["Coordinates"].__setitem__((7, 1), np.nan), "Coordinates has non-finite values; the first at index 7"),
+    (lambda g: g["Masses"].__setitem__(3, -1.0), "Masses must be > 0; index 3"),
+    (lambda g: g["ParticleIDs"].__setitem__(5, 2), "ParticleIDs has duplicates; the first is ID 2 at index 2"),
+    (lambda g: g["SmoothingLength"].__setitem__(0, 0.0), "SmoothingLength must be > 0; index 0"),
+])
+def test_bad_initial_conditions_are_named(tmp_path, damage, expect):
+    sim_of("sod", ["run.t_end=0.001"], tmp_path / "a").run()
+    path = tmp_path / "a" / "snap_0000.h5"
+    with h5py.File(path, "r+") as f:
+        g = f["PartType0"]
+        ids = g["ParticleIDs"][...]
+        order = np.argsort(ids)
+        for k in list(g):  # put the file in ID order so indices are predictable
+            data = g[k][...][order]
+            del g[k]
+            g[k] = data
+        damage(g)
+    with pytest.raises(SceneError) as exc:
+        file_ics(path, tmp_path)
+    assert expect in str(exc.value), str(exc.value)
+
+
+# ---- readers elsewhere ---------------------------------------------------
+
+@pytest.fixture(scope="module")
+def sedov_snapshot(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sedov")
+    sim = sim_of("sedov", ["initial.n=12", "run.max_steps=2"], out)
+    sim.run()
+    return out / "snap_0001.h5", sim.store.n, float(sim.store["mass"].sum())
+
+
+def test_yt_opens_snapshot(sedov_snapshot):
+    """yt reads the file as GADGET-HDF5; its units come from unit_base (yt does not
+    read /Units of GADGET files), which parsph.io.snapshot.yt_unit_base supplies."""
+    from parsph.io.snapshot import yt_unit_base
+
+    yt = pytest.importorskip("yt")
+    path, n, mass = sedov_snapshot
+    ad = yt.load(str(path)).all_data()
+    assert ad["PartType0", "particle_mass"].size == n
+    assert float(ad["PartType0", "particle_mass"].to("code_mass").sum()) == pytest.approx(mass, rel=1e-12)
+    ad = yt.load(str(path), unit_base=yt_unit_base(path)).all_data()
+    assert float(ad["PartType0", "particle_mass"].in_cgs().sum()) == pytest.approx(mass, rel=1e-12)
+    assert float(ad["PartType0", "particle_position"].in_cgs().max()) <= 0.5
+
+
+def test_pynbody_opens_snapshot(sedov_snapshot):
+    pynbody = pytest.importorskip("pynbody")
+    path, n, mass = sedov_snapshot
+    f = pynbody.load(str(path))
+    assert len(f.gas) == n
+    assert float(f.gas["mass"].in_units("g").sum()) == pytest.approx(mass, rel=1e-12)
+
+
+# ---- checkpoints and restarts --------------------------------------------
+
+@pytest.mark.parametrize("name,sets", [
+    ("sod", []),
+    ("sphere", ["integrator.kind=heun", "viscosity.balsara=true"]),
+    ("evrard", ["initial.n=800", "gravity.criterion=relative"]),
+    ("box", ["initial.n=8", "hydro.n_neigh=30", "hydro.h_method=iterative", "run.t_end=10"]),
+])
+def test_restart_is_bitwise(tmp_path, name, sets):
+    """40 steps straight = 20 steps, checkpoint, restart, 20 more."""
+    common = sets + ["run.max_steps=40", "checkpoint.every_steps=20"]
+    straight = sim_of(name, common, tmp_path / "straight")
+    straight.run()
+    resumed = Simulation.from_checkpoint(tmp_path / "straight" / "checkpoint_00000020.h5",
+                                         comm=MPI.COMM_SELF, out_dir=tmp_path / "resumed",
+                                         quiet=True)
+    assert resumed.step_count == 20
+    resumed.run()
+    assert resumed.step_count == 40 and resumed.dt_history == straight.dt_history
+    fields_equal(straight, resumed)
+    a = np.genfromtxt(tmp_path / "straight" / "diagnostics.csv", delimiter=",", names=True)
+    assert a.size == 41
+
+
+def test_checkpoints_kept_and_complete(tmp_path):
+    sim_of("sod", ["run.max_steps=25", "checkpoint.every_steps=5", "checkpoint.keep=2"],
+           tmp_path).run()
+    names = sorted(p.name for p in tmp_path.glob("checkpoint_*.h5"))
+    assert names == ["checkpoint_00000020.h5", "checkpoint_00000025.h5"]
+    source, state, fields = read_checkpoint(tmp_path / names[-1])
+    assert state["step_count"] == 25 and fields["pos"].shape == (576, 3)
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    with pytest.raises(RunError, match="not a checkpoint"):
+        read_checkpoint(tmp_path / "snap_0000.h5")
+
+
+def test_sigterm_writes_checkpoint_and_restart_matches(tmp_path):
+    """SIGTERM mid-run: a checkpoint, exit 0; the restart ends on the same bits."""
+    args = ["run", "sedov", "--set", "initial.n=14", "--set", "run.max_steps=60",
+            "--set", "run.log_every=1", "--set", "run.output_every=0"]
+    ref = subprocess.run(PARSPH + args + ["--out", str(tmp_path / "ref"), "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert ref.returncode == 0, ref.stderr
+    p = subprocess.Popen(PARSPH + args + ["--out", str(tmp_path / "cut")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    for line in p.stdout:
+        if line.startswith("step") and int(line.split()[1]) >= 10:
+            p.send_signal(signal.SIGTERM)
+            break
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert "signal received: checkpoint" in out
+    ckpt = sorted((tmp_path / "cut").glob("checkpoint_*.h5"))
+    assert len(ckpt) == 1
+    again = subprocess.run(PARSPH + ["run", "--restart", str(ckpt[0]), "--quiet"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    with h5py.File(tmp_path / "ref" / "snap_0001.h5") as a, \
+            h5py.File(tmp_path / "cut" / "snap_0001.h5") as b:
+        for ds in ("Coordinates", "Velocities", "InternalEnergy", "SmoothingLength"):
+            assert np.array_equal(a["PartType0"][ds][...], b["PartType0"][ds][...]), ds
+
+
+# ---- run safety ---------------------------------------------------------------
+
+def test_non_finite_value_stops_with_diagnosis(tmp_path):
+    sim = sim_of("sod", ["run.t_end=0.01"], tmp_path)
+    sim.initialise()
+    victim = int(sim.store["id"][100])
+    sim.store["u"][100] = np.nan
+    with pytest.raises(RunError) as exc:
+        sim.advance()
+    msg = str(exc.value)
+    assert "non-finite values in field" in msg and "after step 1" in msg and "particle ID" in msg
+    snap = tmp_path / "diagnostic_non_finite_step00000001.h5"
+    assert str(snap) in msg and snap.exists()
+    with h5py.File(snap) as f:
+        ids = f["PartType0/ParticleIDs"][...]
+        assert not np.isfinite(f["PartType0/InternalEnergy"][...][ids == victim]).any()
+
+
+def test_time_step_floor_stops_with_diagnosis(tmp_path):
+    p = subprocess.run(PARSPH + ["run", "sod", "--out", str(tmp_path), "--quiet",
+                                 "--set", "integrator.dt_min=1.0"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 3
+    assert "time step collapsed" in p.stderr and "diagnostic snapshot" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert (tmp_path / "diagnostic_dt_collapse_step00000000.h5").exists()
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    p = subprocess.run(PARSPH + ["run", "sod", "--out", str(blocker / "run"), "--quiet"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 3 and "cannot create the output folder" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_sigkill_of_one_rank_mid_write(tmp_path):
+    """Kill -9 one of two ranks while a snapshot is half written: the job ends
+    within 30 s with a non-zero status, and every file under a final name is
+    complete."""
+    import shutil
+    import time
+
+    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+    if exe is None:
+        pytest.skip("no mpirun")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               PARSPH_FAULT_WRITE_DELAY="2")
+    job = subprocess.Popen([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph",
+                            "run", "sedov", "--set", "initial.n=16", "--set", "run.max_steps=50",
+                            "--set", "run.output_every_steps=1", "--out", str(tmp_path), "--quiet"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    try:
+        deadline = time.time() + 120
+        while not (tmp_path / ".snap_0001.h5.tmp").exists():
+            assert time.time() < deadline and job.poll() is None, "the run never wrote snapshot 1"
+            time.sleep(0.05)
+        ranks = subprocess.run(["pgrep", "-P", str(job.pid)], capture_output=True,
+                               text=True).stdout.split()
+        assert len(ranks) == 2, ranks
+        killed = time.time()
+        os.kill(int(ranks[1]), signal.SIGKILL)
+        job.communicate(timeout=30)
+        assert time.time() - killed < 30
+        assert job.returncode != 0
+    finally:
+        if job.poll() is None:
+            job.kill()
+    finals = sorted(tmp_path.glob("snap_*.h5"))
+    assert [p.name for p in finals] == ["snap_0000.h5"]
+    for p in finals:
+        with h5py.File(p) as f:
+            n = f["Header"].attrs["NumPart_Total"][0]
+            assert all(f["PartType0"][k].shape[0] == n for k in f["PartType0"])
+            assert np.all(np.isfinite(f["PartType0/Coordinates"][...]))
