@@ -122,7 +122,11 @@ def test_restart_is_bitwise(tmp_path, name, sets):
     assert resumed.step_count == 40 and resumed.dt_history == straight.dt_history
     fields_equal(straight, resumed)
     a = np.genfromtxt(tmp_path / "straight" / "diagnostics.csv", delimiter=",", names=True)
+    b = np.genfromtxt(tmp_path / "resumed" / "diagnostics.csv", delimiter=",", names=True)
     assert a.size == 41
+    for col in ("E_tot", "E_tot_int"):  # the integrated Omega carries over too
+        if col in a.dtype.names:
+            assert b[col][-1] == pytest.approx(a[col][-1], rel=1e-12, abs=1e-15)
 
 
 def test_checkpoints_kept_and_complete(tmp_path):

@@ -77,7 +77,12 @@ stamp="$VENV/.parsph-installed"
 sum=$(sha256sum pyproject.toml | cut -c1-16)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$sum" ]; then
   say "installing parsph (editable) with test extras"
-  $PIP -e ".[test]"
+  # pin the MPI builds, so that no dependency can swap them for serial wheels
+  pins="$VENV/.mpi-pins.txt"
+  "$VPY" -c "import h5py, mpi4py; print(f'h5py=={h5py.__version__}'); print(f'mpi4py=={mpi4py.__version__}')" > "$pins"
+  $PIP -c "$pins" -e ".[test]"
+  "$VPY" -c "import h5py, sys; sys.exit(0 if h5py.get_config().mpi else 1)" \
+    || { echo "setup: installing parsph replaced the MPI build of h5py" >&2; exit 1; }
   echo "$sum" > "$stamp"
 fi
 say "ready: $("$VPY" - <<'PYEOF'
