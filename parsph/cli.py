@@ -43,10 +43,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a key of the benchmark scene (e.g. gravity.theta=0.7)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this file")
     sub.add_parser("warmup", help="compile and cache the numba kernels")
-    p = sub.add_parser("plot", help="figures from a run folder (PNG)")
-    p.add_argument("what", choices=["energies"], help="energies: energy history")
-    p.add_argument("run_dir", help="a run folder (with diagnostics.csv)")
-    p.add_argument("--out", default=None, help="PNG file (default RUN_DIR/<what>.png)")
+    p = sub.add_parser("plot", help="figures from snapshots and run folders (PNG)")
+    p.add_argument("what", choices=["energies", "column", "slice", "profile"],
+                   help="energies: energy history of a run folder; column: column density, "
+                        "slice: density slice, profile: profiles against the exact solution "
+                        "(of a snapshot)")
+    p.add_argument("source", help="a run folder (energies) or a snapshot file")
+    p.add_argument("--out", default=None, help="PNG file (default beside the source)")
+    p.add_argument("--axis", default="z", choices=["x", "y", "z"], help="line of sight")
+    p.add_argument("--at", type=float, default=0.0, help="slice position along the axis")
+    p.add_argument("--npix", type=int, default=400, help="pixels across the image")
     p = sub.add_parser("reference", help="print the scene reference (Markdown) from the code")
     p.add_argument("--out", default=None, help="write it to this file instead")
     return ap
@@ -83,10 +89,19 @@ def _dispatch(args, comm) -> int:
                 print(f"{name:<20} {scene_description(path)}")
         return 0
     if args.command == "plot":
-        from parsph.analysis.plots import plot_energies
+        from pathlib import Path
+
+        from parsph.analysis import plots
 
         if comm.Get_rank() == 0:
-            out = plot_energies(args.run_dir, args.out or f"{args.run_dir}/{args.what}.png")
+            src = Path(args.source)
+            if args.what == "energies":
+                out = plots.plot_energies(src, args.out or src / "energies.png")
+            elif args.what == "profile":
+                out = plots.plot_profile(src, args.out or src.with_name(f"{src.stem}_profile.png"))
+            else:
+                out = plots.plot_image(src, args.out or src.with_name(f"{src.stem}_{args.what}.png"),
+                                       args.what, "xyz".index(args.axis), args.at, args.npix)
             print(f"wrote {out}")
         return 0
     if args.command == "reference":

@@ -18,7 +18,30 @@ import math
 from typing import Callable, ClassVar
 
 #: stages of one force evaluation, in execution order
-STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force", "gravity")
+STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force", "gravity",
+               "external")
+
+#: effects added from outside the package: scene table -> effect class (with .Params)
+REGISTERED: dict[str, type] = {}
+
+
+def register_effect(cls: type) -> type:
+    """Make ``cls`` (an Effect with ``table`` and a ``Params`` dataclass) available to
+    scenes as the table ``[cls.table]``. Usable as a class decorator."""
+    from parsph.scene import ALL_TABLES, TABLES
+
+    if cls.table in TABLES or cls.table in ALL_TABLES:
+        raise ValueError(f"scene table [{cls.table}] exists already")
+    TABLES[cls.table] = cls.Params
+    REGISTERED[cls.table] = cls
+    return cls
+
+
+def unregister_effect(table: str) -> None:
+    from parsph.scene import TABLES
+
+    TABLES.pop(table, None)
+    REGISTERED.pop(table, None)
 
 
 class Effect:
@@ -81,4 +104,7 @@ def assemble(scene) -> list[Effect]:
         effects.append(MonaghanGingold(scene))
     if scene.gravity is not None:
         effects.append(SelfGravity(scene))
+    for table, cls in REGISTERED.items():
+        if table in scene.extra:
+            effects.append(cls(scene))
     return effects

@@ -25,7 +25,8 @@ BASE_FIELDS = ("pos", "vel", "mass", "id", "acc")
 
 #: the timer each stage is booked to
 STAGE_TIMER = {"smoothing": "smoothing", "neighbours": "neighbours", "density": "density",
-               "eos": "eos", "switches": "eos", "force": "force", "gravity": "gravity"}
+               "eos": "eos", "switches": "eos", "force": "force", "gravity": "gravity",
+               "external": "force"}
 
 
 @dataclass
@@ -347,10 +348,12 @@ class Simulation:
                     self.output.log(f"parsph: signal received: checkpoint {path} written at step "
                                     f"{self.step_count}, t = {self.t:.6g}; continue with "
                                     f"'parsph run --restart {path}'")
+                    self.output.write_status("signal", path)
                     return n_updates, "signal"
                 if self.output.checkpoint_due():
                     self.output.checkpoint()
         finally:
             for sig, h in handlers.items():
                 signal.signal(sig, h)
+        self.output.write_status("end", None)
         return n_updates, "end"

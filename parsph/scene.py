@@ -136,8 +136,8 @@ TABLES: dict[str, type] = {
     "gravity": GravityParams,
     "checkpoint": CheckpointParams,
 }
-OPTIONAL_TABLES = ("hydro", "eos", "viscosity", "gravity")
-ALL_TABLES = tuple(TABLES) + ("initial",)
+BUILTIN_TABLES = tuple(TABLES)
+ALL_TABLES = BUILTIN_TABLES + ("initial",)
 
 
 @dataclass(frozen=True)
@@ -152,6 +152,7 @@ class Scene:
     eos: EosParams | None = None
     viscosity: ViscosityParams | None = None
     gravity: GravityParams | None = None
+    extra: dict = dataclasses.field(default_factory=dict)  # tables of registered effects
     source: dict = dataclasses.field(default_factory=dict, compare=False)
 
     @property
@@ -255,9 +256,10 @@ def build_scene(raw: dict) -> Scene:
     """Validate a parsed TOML document and build the frozen :class:`Scene`."""
     from parsph.ics import GENERATORS  # the catalogue of initial conditions
 
+    known = tuple(TABLES) + ("initial",)
     for table in raw:
-        if table not in ALL_TABLES:
-            raise SceneError(f"unknown table [{table}]: {_nearest(table, ALL_TABLES)}")
+        if table not in known:
+            raise SceneError(f"unknown table [{table}]: {_nearest(table, known)}")
     tables = {name: build_params(name, cls, raw[name]) for name, cls in TABLES.items()
               if name in raw}
     initial = raw.get("initial")
@@ -275,6 +277,7 @@ def build_scene(raw: dict) -> Scene:
                   checkpoint=tables.get("checkpoint", CheckpointParams()),
                   hydro=tables.get("hydro"), eos=tables.get("eos"),
                   viscosity=tables.get("viscosity"), gravity=tables.get("gravity"),
+                  extra={t: v for t, v in tables.items() if t not in BUILTIN_TABLES},
                   source=copy.deepcopy(raw))
     _check_combination(scene)
     return scene
@@ -288,7 +291,7 @@ def _check_combination(s: Scene) -> None:
         raise SceneError("[eos] is set but [hydro] is not: add [hydro] or remove [eos]")
     if s.viscosity is not None and s.hydro is None:
         raise SceneError("[viscosity] needs [hydro]")
-    if s.hydro is None and s.gravity is None:
+    if s.hydro is None and s.gravity is None and not s.extra:
         raise SceneError("nothing to compute: the scene switches on no force ([hydro], [gravity])")
     d = s.domain
     if s.gravity is not None:

@@ -42,3 +42,145 @@ def plot_energies(run_dir: str | Path, out: str | Path, title: str | None = None
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def _snapshot(path: str | Path):
+    import json
+
+    import h5py
+
+    from parsph.errors import ParsphError
+
+    try:
+        with h5py.File(path, "r") as f:
+            g = f["PartType0"]
+            d = {k: g[k][...] for k in g}
+            d["Time"] = float(f["Header"].attrs["Time"])
+            d["dim"] = int(f["Header"].attrs.get("Dimension", 3))
+            d["scene"] = json.loads(f["Parameters"].attrs["scene_json"])
+    except (OSError, KeyError) as exc:
+        raise ParsphError(f"'{path}' is not a readable parsph snapshot ({exc})") from None
+    return d
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_image(snap: str | Path, out: str | Path, kind: str = "column", axis: int = 2,
+               at: float = 0.0, npix: int = 400) -> Path:
+    """Column density (or a density slice) of a snapshot, log colour scale."""
+    from parsph.analysis.render import render
+    from parsph.errors import ParsphError
+
+    d = _snapshot(snap)
+    if "SmoothingLength" not in d:
+        raise ParsphError("the snapshot has no SmoothingLength: nothing to interpolate with")
+    if d["dim"] == 1:
+        raise ParsphError("a 1D snapshot has no image; use 'parsph plot profile'")
+    if d["dim"] == 2:
+        kind, axis = "map2d", 2
+    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], kind, axis, at, npix)
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(5.6, 4.8))
+    pos = img[img > 0]
+    vmin = np.percentile(pos, 1) if pos.size else 1e-30
+    im = ax.imshow(np.log10(np.maximum(img, vmin)), origin="lower", extent=ext, cmap="inferno")
+    names = "xyz"
+    a, b = [names[k] for k in range(3) if k != axis]
+    ax.set_xlabel(a)
+    ax.set_ylabel(b)
+    label = {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
+             "map2d": "log10 density"}[kind]
+    fig.colorbar(im, ax=ax, label=label)
+    ax.set_title(f"{d['scene'].get('run', {}).get('name', '')}  t = {d['Time']:.4g}")
+    fig.tight_layout()
+    return _save(fig, plt, out)
+
+
+def plot_profile(snap: str | Path, out: str | Path) -> Path:
+    """Particle profiles against the scene's exact solution where it has one
+    (shock tube: Riemann; Sedov: similarity solution; polytrope: Lane-Emden;
+    Evrard: the initial 1/r profile for reference)."""
+    d = _snapshot(snap)
+    scene, t = d["scene"], d["Time"]
+    kind = scene.get("initial", {}).get("kind", "")
+    x = d["Coordinates"]
+    plt = _figure()
+    if kind == "shock_tube":
+        fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+        _tube(axes, d, scene, t)
+    else:
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        com = (d["Masses"][:, None] * x).sum(0) / d["Masses"].sum()
+        r = np.linalg.norm(x - (com if kind != "sedov" else 0.0), axis=1)
+        ax.plot(r, d.get("Density", np.zeros_like(r)), ".", ms=1.5, label="particles")
+        _radial_reference(ax, kind, scene, t, r)
+        ax.set_xlabel("r")
+        ax.set_ylabel("density")
+        ax.set_yscale("log" if kind in ("evrard", "polytrope") else "linear")
+        if kind in ("evrard",):
+            ax.set_xscale("log")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{scene.get('run', {}).get('name', '')}  t = {t:.4g}")
+    fig.tight_layout()
+    return _save(fig, plt, out)
+
+
+def _tube(axes, d, scene, t):
+    from parsph.analysis.riemann import RiemannProblem, State
+
+    ini, gamma = scene.get("initial", {}), scene.get("eos", {}).get("gamma", 5.0 / 3.0)
+    left = State(ini.get("rho_left", 1.0), ini.get("v_left", 0.0), ini.get("p_left", 1.0))
+    right = State(ini.get("rho_right", 0.125), ini.get("v_right", 0.0), ini.get("p_right", 0.1))
+    x = d["Coordinates"][:, 0]
+    xx = np.linspace(x.min(), x.max(), 2000)
+    exact = RiemannProblem(left, right, gamma).sample(xx, t) if t > 0 else None
+    for ax, (name, q, k) in zip(axes, (("density", d["Density"], 0),
+                                       ("velocity", d["Velocities"][:, 0], 1),
+                                       ("pressure", d["Pressure"], 2))):
+        ax.plot(x, q, ".", ms=2, label="particles")
+        if exact is not None:
+            ax.plot(xx, exact[k], "k-", lw=0.8, label="exact")
+        ax.set_xlabel("x")
+        ax.set_ylabel(name)
+    axes[0].legend(fontsize=8)
+    axes[1].set_title(f"{scene.get('run', {}).get('name', '')}  t = {t:.4g}")
+
+
+def _radial_reference(ax, kind, scene, t, r):
+    ini = scene.get("initial", {})
+    rr = np.linspace(max(r.min(), 1e-3), r.max(), 800)
+    if kind == "sedov" and t > 0:
+        from parsph.analysis.sedov import sedov_profile
+
+        dim = scene.get("domain", {}).get("dim", 3)
+        rho, _, _ = sedov_profile(rr, t, ini.get("energy", 1.0), ini.get("rho", 1.0),
+                                  scene.get("eos", {}).get("gamma", 5.0 / 3.0), dim)
+        ax.plot(rr, rho, "k-", lw=0.8, label="Sedov-Taylor")
+    elif kind == "polytrope":
+        from parsph.analysis.lane_emden import solve
+
+        le = solve(ini.get("index", 1.5))
+        alpha, rho_c, _ = le.scaled(ini.get("mass", 1.0), ini.get("radius", 1.0),
+                                    scene.get("gravity", {}).get("G", 1.0))
+        rr = rr[rr < alpha * le.xi1]
+        ax.plot(rr, rho_c * np.interp(rr / alpha, le.xi, le.theta) ** le.n, "k-", lw=0.8,
+                label="Lane-Emden")
+    elif kind == "evrard":
+        M, R = ini.get("mass", 1.0), ini.get("radius", 1.0)
+        rr = rr[rr < R]
+        ax.plot(rr, M / (2 * np.pi * R * R * rr), "k--", lw=0.8, label="initial M/(2 pi R^2 r)")
+
+
+def _save(fig, plt, out) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

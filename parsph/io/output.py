@@ -145,6 +145,17 @@ class RunOutput:
             f.close()
         self._files = []
 
+    def write_status(self, stopped: str, checkpoint: Path | None) -> None:
+        """run_status.json: why the run stopped, for job scripts that chain restarts."""
+        sim = self.sim
+        if not self.root:
+            return
+        status = {"stopped": stopped, "t": sim.t, "t_end": sim.scene.run.t_end,
+                  "step": sim.step_count, "checkpoint": str(checkpoint) if checkpoint else None}
+        tmp = self.dir / ".run_status.json.tmp"
+        tmp.write_text(_json(status))
+        tmp.replace(self.dir / "run_status.json")
+
     def summary(self, wall: float, rate: float) -> None:
         sim = self.sim
         steps = max(sim.step_count, 1)
