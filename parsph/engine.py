@@ -4,6 +4,7 @@ the global time step, writes outputs and times every phase."""
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,6 +96,10 @@ class Simulation:
         self.dt_history: list[float] = []
         self.restarted = False
         self.units = Units()
+        # test hook: "RANK:STEP" raises on that rank alone at that step, to show that
+        # one failing rank ends the whole job
+        fault = os.environ.get("PARSPH_FAULT_RAISE", "")
+        self._fault = tuple(int(v) for v in fault.split(":")) if fault else None
         self.output = RunOutput(self, out_dir, quiet=quiet, overwrite=overwrite)
 
     # ---- set-up ---------------------------------------------------------
@@ -241,6 +246,9 @@ class Simulation:
         self.t = self.t + dt if t_stop - self.t - dt > 1e-12 * max(abs(t_stop), 1.0) else t_stop
         self.step_count += 1
         self.dt_history.append(dt)
+        if self._fault == (self.domain.rank, self.step_count):
+            raise RuntimeError(f"injected fault on rank {self.domain.rank} at step "
+                               f"{self.step_count} (PARSPH_FAULT_RAISE)")
         for e in self.effects:
             e.after_step(self.ctx, dt)
         self.check_finite()
@@ -315,8 +323,10 @@ class Simulation:
             self.output.start(first_eval_seconds=0.0)
         try:
             n_updates, stopped = self.advance()
-        finally:
-            self.output.close()
+        except BaseException:
+            self.output.close(final_snapshot=False)  # no collectives: a rank may have failed alone
+            raise
+        self.output.close()
         wall = time.perf_counter() - wall0
         steps_s = self.output.step_seconds
         rate = n_updates / steps_s if steps_s > 0 else math.nan

@@ -244,3 +244,37 @@ def test_sigkill_of_one_rank_mid_write(tmp_path):
             n = f["Header"].attrs["NumPart_Total"][0]
             assert all(f["PartType0"][k].shape[0] == n for k in f["PartType0"])
             assert np.all(np.isfinite(f["PartType0/Coordinates"][...]))
+
+
+def test_exception_on_one_rank_ends_the_job(tmp_path):
+    """An exception on rank 1 only: the job ends within seconds, non-zero, with
+    that rank's message (no rank left waiting in a collective)."""
+    import shutil
+    import time
+
+    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+    if exe is None:
+        pytest.skip("no mpirun")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               PARSPH_FAULT_RAISE="1:5")
+    t0 = time.time()
+    p = subprocess.run([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph", "run",
+                        "sod", "--out", str(tmp_path), "--quiet"], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert p.returncode != 0
+    assert "injected fault on rank 1 at step 5" in p.stderr
+    assert time.time() - t0 < 60
+
+
+def test_gathered_write_without_parallel_hdf5(tmp_path, monkeypatch):
+    """Where h5py lacks MPI the owned slices are gathered and rank 0 writes alone:
+    the same file."""
+    import parsph.io.snapshot as snapshot
+
+    sim = sim_of("sod", ["run.t_end=0.002"], tmp_path / "a")
+    sim.run()
+    monkeypatch.setattr(snapshot, "PARALLEL_HDF5", False)
+    snapshot.write_snapshot(tmp_path / "gathered.h5", sim)
+    with h5py.File(tmp_path / "gathered.h5") as g, h5py.File(tmp_path / "a" / "snap_0001.h5") as f:
+        for k in f["PartType0"]:
+            assert np.array_equal(f["PartType0"][k][...], g["PartType0"][k][...]), k

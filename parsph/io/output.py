@@ -134,9 +134,10 @@ class RunOutput:
         if rp.snapshots and (hit_time or hit_step):
             self._snapshot()
 
-    def close(self) -> None:
+    def close(self, final_snapshot: bool = True) -> None:
+        """Close the logs; after a normal end also write the final snapshot (collective)."""
         sim = self.sim
-        if sim.scene.run.snapshots and self.last_snap_step != sim.step_count:
+        if final_snapshot and sim.scene.run.snapshots and self.last_snap_step != sim.step_count:
             self._snapshot()
         if self._bar is not None:
             self._bar.close()
