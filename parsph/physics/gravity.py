@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
-from parsph.tree.octree import box_box_dist2_2, box_dist2, node_hboxes
+from parsph.tree.octree import boxes_dist2, box_dist2, node_hboxes
 from parsph.tree.search import groups_of_range
 
 NONE, PLUMMER, KERNEL = 0, 1, 2
@@ -220,7 +220,7 @@ def tree_gravity(pos, mass, hg, lo, hi, start, end, nxt, leaf, box_lo, box_hi, h
             # kernel overlap: some pair of the group and the node has r < h_i + h_j
             # (with no kernel softening the h-boxes are the plain boxes)
             reach = hgmax[gn] if soft == KERNEL else 0.0
-            if node != gn and box_box_dist2_2(box_lo, box_hi, gn, hbox_lo, hbox_hi, node) > reach * reach:
+            if node != gn and boxes_dist2(box_lo, box_hi, gn, hbox_lo, hbox_hi, node) > reach * reach:
                 d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], box_lo, box_hi, gn, zero)
                 l2 = size[node] * size[node]
                 if criterion == GEOMETRIC:

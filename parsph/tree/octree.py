@@ -181,7 +181,7 @@ def node_hboxes(start, end, nxt, leaf, pos, h):
 
 
 @njit(cache=True, inline="always")
-def box_box_dist2_2(alo, ahi, a, blo, bhi, b) -> float:
+def boxes_dist2(alo, ahi, a, blo, bhi, b) -> float:
     """Squared distance between box a of (alo, ahi) and box b of (blo, bhi), open axes."""
     d2 = 0.0
     for k in range(3):

@@ -150,45 +150,6 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
     return retries
 
 
-@njit(cache=True)
-def neighbour_lists(pos, h, targets, support, start, end, nxt, leaf, box_lo, box_hi, hmax, period,
-                    off, idx):
-    """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2.
-
-    Fills ``off`` (targets.size + 1) and ``idx``; returns the number of
-    entries, or -1 if ``idx`` is too small (the caller grows it and calls
-    again). The pair criterion uses the mean smoothing length h_ij, so the
-    lists are reciprocal: j is in i's list exactly when i is in j's.
-    """
-    nn = start.size
-    half = 0.5 * support
-    cap = idx.size
-    m = 0
-    for t in range(targets.size):
-        off[t] = m
-        i = targets[t]
-        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
-        hi_ = h[i]
-        node = 0
-        while node < nn:
-            reach = half * (hi_ + hmax[node])
-            if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= reach * reach:
-                node = nxt[node]
-            elif leaf[node]:
-                for j in range(start[node], end[node]):
-                    rr = half * (hi_ + h[j])
-                    if pair_dist2(pos, i, j, period) < rr * rr:
-                        if m == cap:
-                            return -1
-                        idx[m] = j
-                        m += 1
-                node = nxt[node]
-            else:
-                node += 1
-    off[targets.size] = m
-    return m
-
-
 # ---- group walks: one tree walk per leaf, shared by the leaf's particles ----
 
 GROUP_SIZE = 64
@@ -271,8 +232,9 @@ def _gather(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, 
 @njit(cache=True)
 def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
                           period, off, idx, cand):
-    """As :func:`neighbour_lists` for the contiguous targets lo..hi-1, with one
-    gather per leaf. Returns the entry count, -1 if ``idx`` is full, -2 if
+    """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2,
+    for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
+    candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
     ``cand`` is full (the caller grows that buffer and calls again)."""
     half = 0.5 * support
     cap = idx.size
