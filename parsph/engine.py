@@ -49,6 +49,7 @@ class ForceContext:
     viscosity: tuple | None = None
     balsara: np.ndarray | None = None
     evaluated: bool = False  # True after the first evaluation (iterative h and |a_old| need one)
+    length_scale: float = 1.0  # side of the key cube: the scale of the particle set
     nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
     cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
 
@@ -164,6 +165,7 @@ class Simulation:
         """Canonical order (Morton key, id) and the tree topology of this step."""
         with self.timers("tree"):
             lo, size = self._key_box()
+            self.ctx.length_scale = size
             keys = morton_keys(self.store["pos"], lo, size)
             order = sort_order(keys, self.store["id"])
             self.store.permute(order)

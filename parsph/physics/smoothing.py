@@ -16,6 +16,10 @@ from numba import njit
 from parsph.effects import Effect
 from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
 
+#: h is never below this fraction of the particle set's size (coincident particles): far
+#: below the Morton key resolution (2^-21 of it), so it never binds a resolved particle
+H_FLOOR = 1e-9
+
 
 def exact_h(pos, targets, n_neigh, tree, period, h_factor: float, h_min: float,
             h_guess: np.ndarray | None = None, ctx=None) -> np.ndarray:
@@ -94,3 +98,10 @@ class SmoothingLength(Effect):
             s["h"][own] = iterative_h(s["pos"], t, s["h"][own], self.n_neigh,
                                       self.scene.domain.dim, ctx.tree, ctx.period,
                                       self.h_factor, self.h_min)
+        # degenerate sets: coincident particles have d_NN = 0, and a lone particle has
+        # no neighbour at all; keep h positive so that everything stays finite
+        h = s["h"][own]
+        if ctx.domain.n_total() == 1:
+            h[:] = max(ctx.length_scale, self.h_min)
+        else:
+            np.maximum(h, H_FLOOR * ctx.length_scale, out=h)

@@ -1,0 +1,73 @@
+"""Degenerate inputs give finite results or a clear stop, never NaN or a hang:
+a lone particle, two particles, coincident particles, a particle far away."""
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsph.engine import Simulation
+from parsph.errors import RunError
+from parsph.scene import load_scene
+
+
+def ball(n, sets=(), steps=5, tmp=None, edit=None):
+    sim = Simulation(load_scene("sphere", [f"initial.n={n}", f"run.max_steps={steps}",
+                                           "run.snapshots=false"] + list(sets)),
+                     comm=MPI.COMM_SELF, out_dir=tmp, quiet=True)
+    if edit is not None:
+        edit(sim.store)
+    return sim
+
+
+def finite(sim):
+    for f in ("pos", "vel", "acc", "h", "rho", "u"):
+        assert np.all(np.isfinite(sim.store[f])), f
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_few_particles(tmp_path, n):
+    sim = ball(n, tmp=tmp_path)
+    sim.run()
+    finite(sim)
+    assert sim.step_count >= 1 and np.all(sim.store["h"] > 0)
+    if n == 2:  # h is half the separation (the only neighbour)
+        d = np.linalg.norm(sim.store["pos"][0] - sim.store["pos"][1])
+        assert np.allclose(sim.store["h"], 0.5 * d, rtol=0.5)
+
+
+def test_coincident_particles(tmp_path):
+    """60 particles on one point inside a ball: finite everywhere; the run either
+    continues or stops with a diagnosis (pressure cannot part exactly coincident
+    particles: grad W(0) = 0)."""
+    def stack(store):
+        store["pos"][:60] = store["pos"][0]
+
+    sim = ball(2000, steps=5, tmp=tmp_path, edit=stack)
+    try:
+        sim.run()
+    except RunError as exc:
+        assert "time step collapsed" in str(exc) and "diagnostic snapshot" in str(exc)
+    finite(sim)
+    assert np.all(sim.store["h"] > 0)
+
+
+def test_particle_far_outside(tmp_path):
+    """One particle 10^6 radii away (so the key box is 10^6 times the ball): the rest
+    evolve as with that particle only 10^3 away, to round-off."""
+    def away(distance):
+        def edit(store):
+            store["pos"][0] = [distance, 0.0, 0.0]
+            store["vel"][0] = 0.0
+        return edit
+
+    far = away(1e6)
+    ref = ball(2000, steps=3, tmp=tmp_path / "ref", edit=away(1e3))
+    ref.run()
+    sim = ball(2000, steps=3, tmp=tmp_path / "far", edit=far)
+    sim.run()
+    finite(sim)
+    i, j = np.argsort(sim.store["id"]), np.argsort(ref.store["id"])
+    assert abs(sim.store["pos"][i[0], 0] - 1e6) < 1.0  # it drifts, it does not explode
+    assert np.all(sim.store["h"] > 0)
+    # the far particle's kernel reaches the ball (its h is huge) but with W = 0 beyond
+    # q = 2, so the ball evolves as without it, up to the summation order
+    assert np.allclose(sim.store["pos"][i[1:]], ref.store["pos"][j[1:]], rtol=0, atol=1e-10)
