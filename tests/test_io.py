@@ -278,3 +278,19 @@ def test_gathered_write_without_parallel_hdf5(tmp_path, monkeypatch):
     with h5py.File(tmp_path / "gathered.h5") as g, h5py.File(tmp_path / "a" / "snap_0001.h5") as f:
         for k in f["PartType0"]:
             assert np.array_equal(f["PartType0"][k][...], g["PartType0"][k][...]), k
+
+
+def test_unwritable_output_on_two_ranks_stops_both(tmp_path):
+    """Only rank 0 creates the folder; its failure must stop rank 1 too (no hang)."""
+    import shutil
+
+    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+    if exe is None:
+        pytest.skip("no mpirun")
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    p = subprocess.run([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph", "run",
+                        "sod", "--out", str(blocker / "run"), "--quiet"], capture_output=True,
+                       text=True, env=env, timeout=120)
+    assert p.returncode == 3 and p.stderr.count("cannot create the output folder") == 1

@@ -71,17 +71,20 @@ class RunOutput:
     # ---- lifecycle --------------------------------------------------------
     def start(self, first_eval_seconds: float) -> None:
         sim = self.sim
+        problem = None
         if self.root:
             try:
                 self.dir.mkdir(parents=True, exist_ok=True)
                 (self.dir / "scene.json").write_text(_json(sim.scene.source))
+                self.columns = columns(sim)
+                self.diag = self._open_csv("diagnostics.csv", self.columns)
+                self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
             except OSError as exc:
-                raise RunError(f"cannot create the output folder '{self.dir}': "
-                               f"{exc.strerror}") from None
-            self.columns = columns(sim)
-            self.diag = self._open_csv("diagnostics.csv", self.columns)
-            self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
-        sim.domain.bcast(None)  # the folder exists before anyone writes into it
+                problem = f"cannot create the output folder '{self.dir}': {exc.strerror}"
+        # every rank learns whether the folder exists, and they stop together if not
+        problem = sim.domain.bcast(problem)
+        if problem:
+            raise RunError(problem)
         p = sim.pipeline()
         self.log(f"parsph: scene '{sim.scene.run.name}', {sim.store.n} particles, "
                  f"{sim.domain.size} rank(s), dim {sim.scene.domain.dim}, output in {self.dir}")
