@@ -50,6 +50,7 @@ class ForceContext:
     balsara: np.ndarray | None = None
     evaluated: bool = False  # True after the first evaluation (iterative h and |a_old| need one)
     length_scale: float = 1.0  # side of the key cube: the scale of the particle set
+    pairs: int = 0  # neighbour pairs of the owned particles in the last evaluation
     nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
     cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
 

@@ -67,10 +67,14 @@ def test_mpirun_two_ranks_same_bits(tmp_path):
     one = subprocess.run(PARSPH + args + ["--out", str(tmp_path / "one")], capture_output=True,
                          text=True, timeout=300, env=env)
     assert one.returncode == 0, one.stderr
-    two = subprocess.run(mpirun() + [sys.executable, "-m", "parsph"] + args
+    two = subprocess.run(mpirun() + [sys.executable, "-m", "parsph"] + args[:-1]
                          + ["--out", str(tmp_path / "two")], capture_output=True, text=True,
                          timeout=300, env=env, cwd=ROOT)
     assert two.returncode == 0, two.stderr
+    # per-rank accounting closes the log: particles, pairs, bytes, imbalance
+    assert "sent MB/step" in two.stdout
+    imbalance = float(two.stdout.split("load imbalance (max/mean of pairs):")[1].split()[0])
+    assert 1.0 <= imbalance < 1.5
     with h5py.File(tmp_path / "one/snap_0001.h5") as a, h5py.File(tmp_path / "two/snap_0001.h5") as b:
         for ds in ("Coordinates", "Velocities", "InternalEnergy", "SmoothingLength", "Density"):
             assert np.array_equal(a["PartType0"][ds][...], b["PartType0"][ds][...]), ds

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 
 from parsph.errors import RunError
 from parsph.io.checkpoint import checkpoint_name, prune_checkpoints, write_checkpoint
@@ -168,6 +169,23 @@ class RunOutput:
         self.log(f"  {'phase':<12}{'total s':>10}{'share':>8}{'ms/step':>10}")
         for phase, tot, share in sim.timers.summary_rows(wall):
             self.log(f"  {phase:<12}{tot:>10.3f}{share:>7.1f}%{1e3 * tot / steps:>10.2f}")
+        self._rank_accounting(steps)
+
+    def _rank_accounting(self, steps: int) -> None:
+        """Per-rank particles, cost (neighbour pairs) and exchange volume (collective)."""
+        sim = self.sim
+        dom = sim.domain
+        rows = dom.allgather((dom.owned_count(), sim.ctx.pairs, dom.bytes_sent / steps,
+                              dom.bytes_received / steps))
+        if dom.size == 1:
+            return
+        self.log(f"  {'rank':<6}{'particles':>10}{'pairs':>12}{'sent MB/step':>14}"
+                 f"{'recv MB/step':>14}")
+        for r, (n, pairs, sent, recv) in enumerate(rows):
+            self.log(f"  {r:<6}{n:>10}{pairs:>12}{sent / 1e6:>14.3f}{recv / 1e6:>14.3f}")
+        cost = np.array([row[1] for row in rows], dtype=float)
+        if cost.mean() > 0:
+            self.log(f"  load imbalance (max/mean of pairs): {cost.max() / cost.mean():.3f}")
 
     # ---- outputs --------------------------------------------------------
     def _snapshot(self) -> None:

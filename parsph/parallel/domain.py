@@ -31,6 +31,7 @@ class Domain:
         self._counts = np.zeros(self.size, np.int64)
         self._displs = np.zeros(self.size, np.int64)
         self.bytes_sent = 0
+        self.bytes_received = 0
 
     @property
     def is_root(self) -> bool:
@@ -61,6 +62,7 @@ class Domain:
                                     MPI._typedict[arr.dtype.char]])
         arr[...] = recv
         self.bytes_sent += mine.nbytes * (self.size - 1)
+        self.bytes_received += arr.nbytes - mine.nbytes
 
     def min(self, x: float) -> float:
         return self.comm.allreduce(x, op=MPI.MIN) if self.size > 1 else x

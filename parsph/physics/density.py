@@ -102,6 +102,7 @@ class SPHDensity(Effect):
             else:
                 ctx.grow_candidates()
         ctx.nbr_off, ctx.nbr_idx = off, ctx.nbr_buffer[:m]
+        ctx.pairs = m  # this rank's cost measure of the step
 
     def density(self, ctx) -> None:
         s = ctx.store
