@@ -77,25 +77,18 @@ def _m4_softened(q: float, hinv: float) -> tuple[float, float]:
 
 @njit(cache=True, inline="always")
 def _pair(dx, dy, dz, hi, hj, mj, soft, eps, G):
-    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz);
-    Newtonian without divisions by h when the pair is beyond the kernel."""
+    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz):
+    the law of :func:`softened`, with the Newtonian case of kernel softening beyond
+    the kernel taken without divisions by h."""
     r2 = dx * dx + dy * dy + dz * dz
-    if soft == KERNEL:
-        hij = 0.5 * (hi + hj)
-        if r2 >= 4.0 * hij * hij:
-            rinv = 1.0 / math.sqrt(r2)
-            fr, ph = rinv * rinv * rinv, -rinv
-        else:
-            hinv = 1.0 / hij
-            fr, ph = _m4_softened(math.sqrt(r2) * hinv, hinv)
-    elif soft == PLUMMER:
-        sinv = 1.0 / math.sqrt(r2 + eps * eps)
-        fr, ph = sinv * sinv * sinv, -sinv
-    else:
-        if r2 == 0.0:
-            return 0.0, 0.0, 0.0, 0.0
+    hij = 0.5 * (hi + hj)
+    if soft == KERNEL and r2 >= 4.0 * hij * hij:
         rinv = 1.0 / math.sqrt(r2)
         fr, ph = rinv * rinv * rinv, -rinv
+    elif soft == NONE and r2 == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    else:
+        fr, ph = softened(math.sqrt(r2), hij, soft, eps)
     gm = G * mj
     return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
 
