@@ -102,12 +102,3 @@ def kernel_w_array(r: np.ndarray, h: float, dim: int, norm: float, kernel: int) 
     for i in range(r.size):
         out[i] = kernel_w(r[i], h, dim, norm, kernel)
     return out
-
-
-@njit(cache=True)
-def kernel_dw_array(r: np.ndarray, h: float, dim: int, norm: float, kernel: int) -> np.ndarray:
-    """Vectorised dW/dr for tests and plots."""
-    out = np.empty(r.size)
-    for i in range(r.size):
-        out[i] = kernel_dw(r[i], h, dim, norm, kernel)
-    return out
