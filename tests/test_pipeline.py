@@ -1,14 +1,35 @@
 """A scene pays only for the effects it asks for: no field, no stage, no
 exchange and no dataset of an effect that is off."""
+import h5py
+import numba
+import numpy as np
+import pytest
 from mpi4py import MPI
 
 from parsph.engine import Simulation
+from parsph.particles import ParticleStore
+from parsph.physics import density, eos, hydro, smoothing, viscosity
 from parsph.scene import load_scene
+from parsph.timers import Timers
+from parsph.tree import search
+
+SMALL_SOD = ["initial.n_left=64"]
+SMALL_PLUMMER = ["initial.n=200"]
+ISOTHERMAL = ["eos.kind=isothermal", "initial.p_left=1.0"]
+FORCE = hydro.hydro_force  # the numba dispatcher, before any test wraps it
 
 
 def pipeline(name, sets=(), tmp=None):
     sim = Simulation(load_scene(name, list(sets)), comm=MPI.COMM_SELF, out_dir=tmp, quiet=True)
     return sim, sim.pipeline()
+
+
+def stepped(name, sets, tmp):
+    """A simulation after its first force evaluation and one step."""
+    sim, p = pipeline(name, sets, tmp)
+    sim.initialise()
+    sim.step()
+    return sim, p
 
 
 def test_full_hydro_pipeline(tmp_path):
@@ -19,12 +40,180 @@ def test_full_hydro_pipeline(tmp_path):
     assert "InternalEnergy" in p["outputs"] and "InternalEnergyRate" in p["outputs"]
 
 
+# ---- a gravity-only scene runs no hydro ---------------------------------------
+
+class KernelCalled(Exception):
+    """A kernel of an effect that is off was called."""
+
+
+#: every kernel the hydro effects (density, eos, pressure force, Balsara) call, with a
+#: scene that calls it: the control that forbidding it is noticed at all
+HYDRO_KERNELS = {
+    (search, "group_neighbour_lists"): ("sod", SMALL_SOD),
+    (density, "density_sum"): ("sod", SMALL_SOD),
+    (eos, "pressure_ideal"): ("sod", SMALL_SOD),
+    (eos, "pressure_isothermal"): ("sod", SMALL_SOD + ISOTHERMAL),
+    (eos, "pressure_polytropic"): ("sod", SMALL_SOD + ["eos.kind=polytropic"]),
+    (eos, "pressure_barotropic"): ("sod", SMALL_SOD + ["eos.kind=barotropic"]),
+    (eos, "pressure_h2_he"): ("sod", SMALL_SOD + ["eos.kind=h2_he", "units.mass=msun",
+                                                   "units.length=au"]),
+    (hydro, "hydro_force"): ("sod", SMALL_SOD),
+    (viscosity, "balsara_switch"): ("sod", SMALL_SOD + ["viscosity.balsara=true"]),
+}
+#: the kernels of the smoothing-length effect
+SMOOTHING_KERNELS = {
+    (smoothing, "kth_distances"): ("plummer", SMALL_PLUMMER),
+    (smoothing, "iterative_h"): ("sod", SMALL_SOD + ["hydro.h_method=iterative"]),
+}
+
+
+def forbid(monkeypatch, kernels):
+    for module, attr in kernels:
+        def called(*args, _name=f"{module.__name__}.{attr}", **kwargs):
+            raise KernelCalled(_name)
+        monkeypatch.setattr(module, attr, called)
+
+
+@pytest.mark.parametrize("kernel", list(HYDRO_KERNELS) + list(SMOOTHING_KERNELS),
+                         ids=lambda k: k[1])
+def test_forbidden_kernels_are_noticed(kernel, tmp_path, monkeypatch):
+    """Control for the next test: a scene that needs the kernel fails without it."""
+    name, sets = {**HYDRO_KERNELS, **SMOOTHING_KERNELS}[kernel]
+    forbid(monkeypatch, [kernel])
+    with pytest.raises(KernelCalled, match=kernel[1]):
+        stepped(name, sets, tmp_path)
+
+
+@pytest.mark.parametrize("softening", ["kernel", "plummer"])
+def test_gravity_only_runs_no_hydro(softening, tmp_path, monkeypatch):
+    """The catalogue Plummer sphere. Its kernel softening needs h, so it has a
+    smoothing stage, and nothing else of hydro; with Plummer softening not even that."""
+    sets = SMALL_PLUMMER + [f"gravity.softening={softening}"]
+    sim, p = pipeline("plummer", sets, tmp_path)
+    with_h = softening == "kernel"
+    assert p["effects"] == (["smoothing.exact"] if with_h else []) + ["gravity.tree"]
+    assert [s for s, _, _ in p["stages"]] == (["smoothing"] if with_h else []) + ["gravity"]
+    for f in ("rho", "P", "cs", "prho2", "u", "du", "upred", "mumax", "divv", "curlv",
+              "balsara"):
+        assert f not in sim.store and f not in p["fields"]
+    assert ("h" in sim.store) == with_h
+    assert not any(x.startswith(("density ghosts", "refresh")) for x in p["exchanged"])
+    assert any(x.startswith("smoothing ghosts") for x in p["exchanged"]) == with_h
+
+    forbid(monkeypatch, HYDRO_KERNELS)
+    if not with_h:
+        forbid(monkeypatch, SMOOTHING_KERNELS)
+    entered = []
+    book = Timers.__call__
+    monkeypatch.setattr(Timers, "__call__",
+                        lambda timers, phase: entered.append(phase) or book(timers, phase))
+    sim.initialise()
+    sim.step()
+    assert sim.step_count == 1 and sim.timers.total["gravity"] > 0  # the timers do book
+    assert (sim.timers.total["smoothing"] > 0) == with_h
+    for phase in ("neighbours", "density", "eos", "force") + (() if with_h else ("smoothing",)):
+        assert phase not in entered
+        assert sim.timers.total[phase] == 0.0 and sim.timers.step[phase] == 0.0
+    assert sim.ctx.nbr_off is None and sim.ctx.viscosity is None and sim.ctx.u is None
+
+
+# ---- an isothermal scene has no energy equation -------------------------------
+
 def test_isothermal_has_no_energy_equation(tmp_path):
-    sim, p = pipeline("sod", ["eos.kind=isothermal", "initial.p_left=1.0"], tmp=tmp_path)
+    sim, p = pipeline("sod", ISOTHERMAL, tmp=tmp_path)
     for f in ("u", "du", "upred"):
         assert f not in sim.store and f not in p["fields"]
     assert "InternalEnergy" not in p["outputs"]
     assert not any("du" in x or "u," in x for x in p["exchanged"])
+
+
+@pytest.mark.parametrize("integrator", ["leapfrog", "heun"])
+def test_isothermal_step_never_touches_u(integrator, tmp_path, monkeypatch):
+    sim, p = pipeline("sod", SMALL_SOD + ISOTHERMAL + [f"integrator.kind={integrator}",
+                                                       "run.max_steps=1"], tmp_path)
+    touched = set()
+    getitem = ParticleStore.__getitem__
+    monkeypatch.setattr(ParticleStore, "__getitem__",
+                        lambda store, name: touched.add(name) or getitem(store, name))
+    energies = []
+    evaluate = sim.evaluate
+    monkeypatch.setattr(sim, "evaluate", lambda vel, u: energies.append(u) or evaluate(vel, u))
+    sim.run()  # first snapshot, one step, final snapshot
+    assert sim.step_count == 1 and touched >= {"pos", "vel", "acc", "rho", "P"}
+    assert not touched & {"u", "du", "upred"}
+    assert len(energies) >= 2 and all(u is None for u in energies)
+    assert sim.ctx.u is None
+    assert "u" not in sim.store and "du" not in sim.store
+    for snap in ("snap_0000.h5", "snap_0001.h5"):
+        with h5py.File(tmp_path / snap) as f:
+            assert f["Header"].attrs["Step"] == int(snap[5:9])
+            assert "InternalEnergy" not in f["PartType0"]
+            assert "InternalEnergyRate" not in f["PartType0"]
+
+
+# ---- a scene without viscosity has no viscosity term in the force loop --------
+
+def record_force_calls(monkeypatch):
+    """Wrap the fused force loop where the pressure-force effect calls it; returns
+    the list of (argument types, inputs, outputs) of every call."""
+    calls = []
+
+    def recording(*args):
+        inputs = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+        FORCE(*args)
+        calls.append((tuple(numba.typeof(a) for a in args), inputs,
+                      [a.copy() if isinstance(a, np.ndarray) else a for a in args[16:19]]))
+
+    monkeypatch.setattr(hydro, "hydro_force", recording)
+    return calls
+
+
+VISC, BALSARA, DU, MUMAX = 14, 15, 17, 18  # argument positions of hydro_force
+
+
+@pytest.mark.parametrize("sets, visc, balsara", [
+    (["viscosity=off"], False, False),
+    ([], True, False),
+    (["viscosity.balsara=true"], True, True),
+])
+def test_force_loop_specialisation(sets, visc, balsara, tmp_path, monkeypatch):
+    calls = record_force_calls(monkeypatch)
+    stepped("sod", SMALL_SOD + sets, tmp_path)
+    assert len(calls) == 2  # the first evaluation and the one of the leapfrog step
+    for types, args, _ in calls:
+        assert (args[VISC] is None) == (not visc)
+        assert (args[MUMAX] is None) == (not visc)
+        assert (args[BALSARA] is None) == (not balsara)
+        assert args[DU] is not None  # ideal gas: the energy equation is on
+        # the specialisation numba compiled and ran: none types for the absent terms
+        assert types in FORCE.signatures
+        assert (types[VISC] == numba.types.none) == (not visc)
+        assert (types[BALSARA] == numba.types.none) == (not balsara)
+        assert (types[MUMAX] == numba.types.none) == (not visc)
+        assert (types[DU] == numba.types.none) is False
+
+
+def test_viscosity_changes_the_force_only_through_its_terms(tmp_path, monkeypatch):
+    """With one fixed dt, the step's force evaluation sees the same state with and
+    without viscosity; the viscous loop with its terms set to None gives the
+    inviscid accelerations and du/dt to the last bit, and with them something else."""
+    fixed = SMALL_SOD + ["integrator.dt_max=1e-5"]
+    viscous = record_force_calls(monkeypatch)
+    stepped("sod", fixed, tmp_path / "viscous")
+    monkeypatch.undo()
+    inviscid = record_force_calls(monkeypatch)
+    stepped("sod", fixed + ["viscosity=off"], tmp_path / "inviscid")
+    _, args, (acc_v, du_v, _) = viscous[-1]
+    _, args_i, (acc_i, du_i, _) = inviscid[-1]
+    for k in (3, 4, 6, 7, 8, 9):  # pos, vel, h, rho, prho2, cs
+        np.testing.assert_array_equal(args[k], args_i[k])
+    args = list(args)
+    args[VISC] = args[BALSARA] = args[MUMAX] = None
+    args[16], args[DU] = np.zeros_like(acc_v), np.zeros_like(du_v)
+    FORCE(*args)
+    np.testing.assert_array_equal(args[16], acc_i)
+    np.testing.assert_array_equal(args[DU], du_i)
+    assert not np.array_equal(acc_v, acc_i) and not np.array_equal(du_v, du_i)
 
 
 def test_no_viscosity_no_viscosity_fields(tmp_path):
@@ -37,3 +226,33 @@ def test_no_viscosity_no_viscosity_fields(tmp_path):
     # only what the force loop reads travels again: the switch, not div v or curl v
     assert "balsara" in sim.store and "refresh: rho, cs, prho2, balsara" in p["exchanged"]
     assert ("switches", "viscosity.monaghan_gingold", ("balsara",)) in p["stages"]
+
+
+# ---- a snapshot carries only the fields of active effects ----------------------
+
+ALWAYS = {"Coordinates", "Velocities", "Masses", "ParticleIDs", "Accelerations"}
+HYDRO = {"SmoothingLength", "Density", "Pressure", "SoundSpeed"}
+ENERGY = {"InternalEnergy", "InternalEnergyRate"}
+GRAVITY = {"Potential", "GravAccelerations"}
+
+
+@pytest.mark.parametrize("name, sets, expected", [
+    ("sod", SMALL_SOD, ALWAYS | HYDRO | ENERGY),
+    ("sod", SMALL_SOD + ISOTHERMAL, ALWAYS | HYDRO),
+    ("sod", SMALL_SOD + ["viscosity=off"], ALWAYS | HYDRO | ENERGY),
+    ("sod", SMALL_SOD + ["viscosity.balsara=true"],
+     ALWAYS | HYDRO | ENERGY | {"VelocityDivergence", "VelocityCurl", "BalsaraSwitch"}),
+    ("plummer", SMALL_PLUMMER, ALWAYS | {"SmoothingLength"} | GRAVITY),
+    ("plummer", SMALL_PLUMMER + ["gravity.softening=plummer"], ALWAYS | GRAVITY),
+], ids=["sod", "sod-isothermal", "sod-no-viscosity", "sod-balsara", "plummer",
+        "plummer-softening-plummer"])
+def test_snapshot_datasets_are_the_active_fields(name, sets, expected, tmp_path):
+    sim, p = pipeline(name, sets + ["run.max_steps=1"], tmp_path)
+    assert set(p["outputs"]) == expected
+    sim.run()  # the first snapshot, one step, the final one
+    assert sim.step_count == 1
+    for snap in ("snap_0000.h5", "snap_0001.h5"):
+        with h5py.File(tmp_path / snap) as f:
+            assert set(f) == {"Header", "Units", "Parameters", "PartType0"}
+            assert set(f["PartType0"]) == expected
+            assert all(f["PartType0"][ds].shape[0] == sim.store.n for ds in expected)
