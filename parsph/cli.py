@@ -69,8 +69,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="energies: energy history of a run folder; column: column density, "
                         "slice: density slice, profile: profiles against the exact solution "
                         "(of a snapshot)")
-    p.add_argument("source", help="a run folder (energies) or a snapshot file")
+    p.add_argument("source", nargs="+", help="a run folder (energies) or a snapshot file; "
+                   "column and slice take several snapshots: one panel each, shared extent "
+                   "and colour scale")
     p.add_argument("--out", default=None, help="PNG file (default beside the source)")
+    p.add_argument("--extent", type=float, nargs=4, default=None,
+                   metavar=("X0", "X1", "Y0", "Y1"), help="image window (column, slice)")
     p.add_argument("--axis", default="z", choices=["x", "y", "z"], help="line of sight")
     p.add_argument("--at", type=float, default=0.0, help="slice position along the axis")
     p.add_argument("--npix", type=int, default=400, help="pixels across the image")
@@ -115,14 +119,22 @@ def _dispatch(args, comm) -> int:
         from parsph.analysis import plots
 
         if comm.Get_rank() == 0:
-            src = Path(args.source)
-            if args.what == "energies":
+            srcs = [Path(x) for x in args.source]
+            src = srcs[0]
+            if len(srcs) > 1 and args.what not in ("column", "slice"):
+                raise ParsphError(f"'parsph plot {args.what}' takes one source, not {len(srcs)}")
+            if len(srcs) > 1:
+                out = plots.plot_panels(srcs, args.out or src.with_name(f"panels_{args.what}.png"),
+                                        args.what, "xyz".index(args.axis), args.at, args.npix,
+                                        args.extent)
+            elif args.what == "energies":
                 out = plots.plot_energies(src, args.out or src / "energies.png")
             elif args.what == "profile":
                 out = plots.plot_profile(src, args.out or src.with_name(f"{src.stem}_profile.png"))
             else:
                 out = plots.plot_image(src, args.out or src.with_name(f"{src.stem}_{args.what}.png"),
-                                       args.what, "xyz".index(args.axis), args.at, args.npix)
+                                       args.what, "xyz".index(args.axis), args.at, args.npix,
+                                       args.extent)
             print(f"wrote {out}")
         return 0
     if args.command == "reference":

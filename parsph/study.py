@@ -154,6 +154,9 @@ def plan(problems: list[str], knobs: list[str], mode: str, sizes: dict[str, int]
             base.append(f"run.t_end={T_END[mode][problem]}")
         if problem != "polytrope":  # the polytrope's drift is read from its snapshots
             base.append("run.snapshots=false")
+        else:  # the unrelaxed lattice star: a knob's effect on the drift, without one
+            # relaxation per knob value (each would relax its own star)
+            base += ["initial.base=lattice", "initial.relax=0"]
         for knob in knobs:
             if problem not in KNOB_PROBLEMS[knob]:
                 continue

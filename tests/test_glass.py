@@ -52,7 +52,7 @@ def test_polytrope_stretched_from_a_glass(tmp_path, monkeypatch, run):
     from parsph.analysis.errors import lagrangian_radii
 
     monkeypatch.setenv("PARSPH_CACHE", str(tmp_path / "cache"))
-    sim = run("polytrope", ["initial.n=1000", "initial.base=glass", "run.t_end=3",
+    sim = run("polytrope", ["initial.n=1000", "initial.base=glass", "initial.relax=0", "run.t_end=3",
                             "run.output_every=0", "run.snapshots=false"])
     m = sim.store["mass"]
     assert np.all(m == m[0])  # equal masses: central condensation by stretching only

@@ -91,3 +91,27 @@ def force_error(sim, sample: int = 1000, seed: int = 1) -> float:
     phi = np.zeros(idx.size)
     direct_gravity(pos, mass, hg, idx, SOFTENING_CODES[g.softening], g.epsilon, g.G, a, phi)
     return rms_relative_error(agrav[idx], a)
+
+
+def lane_emden_profile_error(pos: np.ndarray, mass: np.ndarray, rho: np.ndarray, index: float,
+                             M: float, R: float, G: float = 1.0, r_range=(0.1, 0.8),
+                             shells: int = 10) -> np.ndarray:
+    """Relative deviation of the SPH density from the Lane-Emden density, per
+    shell: particles with r / R in ``r_range`` (about the centre of mass) are
+    split into ``shells`` shells of equal particle number; for each, the mean
+    SPH density over the mean Lane-Emden density at the particles' radii, minus 1.
+    The surface (where the kernel reaches into vacuum) and the centre (a few h,
+    softened) are left out by the default range."""
+    from parsph.analysis.lane_emden import solve
+
+    le = solve(index)
+    alpha, rho_c, _ = le.scaled(M, R, G)
+    centre = np.average(pos, axis=0, weights=mass)
+    r = np.linalg.norm(pos - centre, axis=1)
+    pick = np.flatnonzero((r >= r_range[0] * R) & (r <= r_range[1] * R))
+    pick = pick[np.argsort(r[pick], kind="stable")]
+    exact = rho_c * np.interp(r[pick] / alpha, le.xi, le.theta) ** index
+    out = np.empty(shells)
+    for k, part in enumerate(np.array_split(np.arange(pick.size), shells)):
+        out[k] = rho[pick[part]].mean() / exact[part].mean() - 1.0
+    return out

@@ -72,34 +72,68 @@ def _figure():
     return plt
 
 
-def plot_image(snap: str | Path, out: str | Path, kind: str = "column", axis: int = 2,
-               at: float = 0.0, npix: int = 400) -> Path:
-    """Column density (or a density slice) of a snapshot, log colour scale."""
+def _image(d: dict, kind: str, axis: int, at: float, npix: int, extent):
     from parsph.analysis.render import render
     from parsph.errors import ParsphError
 
-    d = _snapshot(snap)
     if "SmoothingLength" not in d:
         raise ParsphError("the snapshot has no SmoothingLength: nothing to interpolate with")
     if d["dim"] == 1:
         raise ParsphError("a 1D snapshot has no image; use 'parsph plot profile'")
     if d["dim"] == 2:
         kind, axis = "map2d", 2
-    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], kind, axis, at, npix)
+    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], kind, axis, at, npix,
+                      extent=None if extent is None else tuple(extent))
+    return img, ext, kind, axis
+
+
+def _image_labels(ax, kind: str, axis: int, at: float) -> str:
+    names = "xyz"
+    a, b = [names[k] for k in range(3) if k != axis]
+    ax.set_xlabel(a)
+    ax.set_ylabel(b)
+    return {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
+            "map2d": "log10 density"}[kind]
+
+
+def plot_image(snap: str | Path, out: str | Path, kind: str = "column", axis: int = 2,
+               at: float = 0.0, npix: int = 400, extent=None) -> Path:
+    """Column density (or a density slice) of a snapshot, log colour scale."""
+    d = _snapshot(snap)
+    img, ext, kind, axis = _image(d, kind, axis, at, npix, extent)
     plt = _figure()
     fig, ax = plt.subplots(figsize=(5.6, 4.8))
     pos = img[img > 0]
     vmin = np.percentile(pos, 1) if pos.size else 1e-30
     im = ax.imshow(np.log10(np.maximum(img, vmin)), origin="lower", extent=ext, cmap="inferno")
-    names = "xyz"
-    a, b = [names[k] for k in range(3) if k != axis]
-    ax.set_xlabel(a)
-    ax.set_ylabel(b)
-    label = {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
-             "map2d": "log10 density"}[kind]
-    fig.colorbar(im, ax=ax, label=label)
+    fig.colorbar(im, ax=ax, label=_image_labels(ax, kind, axis, at))
     ax.set_title(f"{d['scene'].get('run', {}).get('name', '')}  t = {d['Time']:.4g}")
     fig.tight_layout()
+    return _save(fig, plt, out)
+
+
+def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at: float = 0.0,
+                npix: int = 300, extent=None) -> Path:
+    """One column-density (or slice) panel per snapshot, side by side, on one
+    window (``extent``, or the union of the snapshots' extents) and one colour
+    scale, so that the panels compare."""
+    data = [_snapshot(s) for s in snaps]
+    if extent is None:
+        boxes = np.array([_image(d, kind, axis, at, 8, None)[1] for d in data])
+        extent = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
+    images = [_image(d, kind, axis, at, npix, extent) for d in data]
+    values = np.concatenate([im[0][im[0] > 0] for im in images] or [np.ones(1)])
+    vmin, vmax = (np.percentile(values, 1), values.max()) if values.size else (1e-30, 1.0)
+    plt = _figure()
+    k = len(images)
+    fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.0, 3.6), squeeze=False)
+    for ax, d, (img, ext, kd, ax_k) in zip(axes[0], data, images):
+        im = ax.imshow(np.log10(np.clip(img, vmin, None)), origin="lower", extent=ext,
+                       cmap="inferno", vmin=np.log10(vmin), vmax=np.log10(vmax))
+        label = _image_labels(ax, kd, ax_k, at)
+        ax.set_title(f"t = {d['Time']:.4g}")
+    fig.colorbar(im, ax=list(axes[0]), label=label, shrink=0.9)
+    fig.suptitle(data[0]["scene"].get("run", {}).get("name", ""))
     return _save(fig, plt, out)
 
 

@@ -23,8 +23,13 @@ from parsph.params import param
 DAMPING = 0.5
 
 
+def cache_root() -> Path:
+    """Where relaxed initial conditions are stored: ``$PARSPH_CACHE`` or ~/.cache/parsph."""
+    return Path(os.environ.get("PARSPH_CACHE", Path.home() / ".cache" / "parsph"))
+
+
 def cache_dir() -> Path:
-    return Path(os.environ.get("PARSPH_CACHE", Path.home() / ".cache" / "parsph")) / "glass"
+    return cache_root() / "glass"
 
 
 def glass_path(n: int, n_neigh: int, seed: int) -> Path:

@@ -135,8 +135,11 @@ def _isotropic(rng, n: int) -> np.ndarray:
 
 class Polytrope:
     """A static polytrope of index n (Lane-Emden), mass M and radius R, made by
-    stretching a lattice ball; u from P = K rho^(1 + 1/n) with the scene's
-    ideal gas gamma, which must be 1 + 1/n for equilibrium to be adiabatic."""
+    stretching a lattice or glass ball (equal masses), optionally relaxed with
+    damping before t = 0 (:mod:`parsph.ics.relax`). With an ideal gas, u makes
+    P = K rho^(1 + 1/n) for any gamma (the star is hydrostatic; it is adiabatic
+    throughout only for gamma = 1 + 1/n); with eos.kind = 'polytropic' the EOS
+    itself must be that P(rho)."""
 
     kind = "polytrope"
 
@@ -144,26 +147,71 @@ class Polytrope:
     class Params:
         n: int = param(5000, "number of particles", min=10)
         index: float = param(1.5, "polytropic index", min=0.0, max=4.9)
-        mass: float = param(1.0, "total mass M", min=0.0, min_exclusive=True)
-        radius: float = param(1.0, "radius R", min=0.0, min_exclusive=True)
+        mass: float = param(1.0, "total mass M", unit="mass", min=0.0, min_exclusive=True)
+        radius: float = param(1.0, "radius R", unit="length", min=0.0, min_exclusive=True)
         seed: int = param(1, "seed of the random lattice orientation (or glass)", min=0)
         base: str = param("lattice", "the uniform ball that is stretched: a randomly rotated "
                           "cubic lattice, or a cut from a relaxed glass (no lattice axes)",
                           choices=("lattice", "glass"))
+        relax: float = param(0.0, "damped relaxation before t = 0, in dynamical times "
+                             "sqrt(R^3 / G M); 0: start from the stretched ball", min=0.0)
+        damping: float = param(0.3, "damping time of the relaxation, in dynamical times",
+                               min=0.0, min_exclusive=True)
+        breathe: float = param(0.0, "homologous radial velocity v = breathe (r / R) sqrt(G M / R) "
+                               "given at t = 0 (after any relaxation): excites the fundamental "
+                               "radial mode", min=-1.0, max=1.0)
 
     @staticmethod
     def generate(p: "Polytrope.Params", scene) -> dict:
-        from parsph.analysis.lane_emden import solve
-
         _require_gravity(scene, "polytrope")
-        if not scene.energy_equation:
-            raise SceneError("initial.kind = 'polytrope' needs [eos] kind = 'ideal'")
-        le = solve(p.index)
-        alpha, rho_c, K = le.scaled(p.mass, p.radius, scene.gravity.G)
+        out = polytrope_body(p, scene)
+        if p.breathe:
+            v_unit = math.sqrt(scene.gravity.G * p.mass / p.radius)
+            out["vel"] = out["pos"] * (p.breathe * v_unit / p.radius)
+        return out
+
+
+#: the keys of Polytrope.Params that describe the star (not its relaxation)
+BODY_KEYS = ("n", "index", "mass", "radius", "seed", "base")
+
+
+def polytrope_body(p: "Polytrope.Params", scene) -> dict:
+    """pos, vel (at rest), mass and (with an energy equation) u of one polytrope
+    centred on the origin, relaxed if ``p.relax > 0``."""
+    from parsph.analysis.lane_emden import solve
+
+    le = solve(p.index)
+    alpha, rho_c, K = le.scaled(p.mass, p.radius, scene.gravity.G)
+    _check_polytrope_eos(scene, K, p.index)
+    if p.relax > 0:
+        from parsph.ics.relax import relaxed_polytrope
+
+        t_dyn = math.sqrt(p.radius**3 / (scene.gravity.G * p.mass))
+        body = {k: getattr(p, k) for k in BODY_KEYS}
+        star = relaxed_polytrope(scene.source, body, K, p.index, p.relax * t_dyn,
+                                 p.damping * t_dyn)
+        pos, rho = star["pos"], star["rho"]
+    else:
         frac = le.mass_fraction(le.xi)
         pos = stretch(ball(p.base, p.n, p.seed), lambda f: np.interp(f, frac, le.xi) * alpha)
-        r = np.linalg.norm(pos, axis=1)
-        theta = np.interp(r / alpha, le.xi, le.theta)
+        theta = np.interp(np.linalg.norm(pos, axis=1) / alpha, le.xi, le.theta)
         rho = rho_c * np.maximum(theta, 1e-6) ** p.index
-        u = K * rho ** (1.0 / p.index) / (scene.eos.gamma - 1.0)
-        return {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n), "u": u}
+    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n)}
+    if scene.energy_equation:
+        out["u"] = K * rho ** (1.0 / p.index) / (scene.eos.gamma - 1.0)
+    return out
+
+
+def _check_polytrope_eos(scene, K: float, index: float) -> None:
+    kind = scene.eos.kind if scene.eos is not None else None
+    if kind == "ideal":
+        return
+    if kind == "polytropic":
+        gamma = 1.0 + 1.0 / index
+        if abs(scene.eos.K - K) > 1e-9 * K or abs(scene.eos.gamma - gamma) > 1e-12:
+            raise SceneError(f"initial.kind = 'polytrope' (index {index:g}) with eos.kind = "
+                             f"'polytropic' needs eos.K = {K!r} and eos.gamma = {gamma!r} "
+                             "(or use eos.kind = 'ideal')")
+        return
+    raise SceneError("initial.kind = 'polytrope' needs [eos] kind = 'ideal' (or 'polytropic' "
+                     "with the star's K and gamma = 1 + 1/index)")

@@ -15,7 +15,8 @@ pytestmark = pytest.mark.hard
 
 
 def test_polytrope_fifty_dynamical_times(run, tmp_path):
-    sim = run("polytrope", ["initial.n=1000", "run.t_end=50", "run.output_every=10"])
+    sim = run("polytrope", ["initial.n=1000", "initial.base=lattice", "initial.relax=0",
+                             "run.t_end=50", "run.output_every=10"])
     assert sim.t == pytest.approx(50.0)
     d = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)
     assert np.max(np.abs(d["E_tot_int"] / d["E_tot_int"][0] - 1)) < 1e-4
