@@ -12,12 +12,30 @@ def test_numeric_matches_analytic(n):
 
 
 def test_n5_analytic_far_out():
-    # n = 5 has infinite radius: compare the ODE solution on a finite range
-    from scipy.integrate import solve_ivp
-    xi = np.linspace(1e-6, 20, 400)
-    sol = solve_ivp(lambda x, y: [y[1], -max(y[0], 0) ** 5 - 2 * y[1] / x], (1e-6, 20),
-                    [1.0, -1e-6 / 3], t_eval=xi, rtol=1e-12, atol=1e-14)
-    assert np.max(np.abs(sol.y[0] - analytic(5, xi))) < 1e-6
+    # n = 5 has infinite radius: the same integration, stopped at xi = 20
+    le = solve(5.0, xi_max=20.0)
+    assert le.xi1 == 20.0
+    assert np.max(np.abs(le.theta - analytic(5, le.xi))) < 1e-6
+    assert np.max(np.abs(le.dtheta - np.gradient(analytic(5, le.xi), le.xi))) < 1e-4
+
+
+def test_generator_profile_is_the_solution():
+    """The polytrope generator places particles by the solver's mass fraction:
+    for n = 1 the enclosed mass of the stretched lattice ball follows the
+    analytic M(<r) = (sin x - x cos x) / pi with x = pi r / R."""
+    from mpi4py import MPI
+
+    from parsph.engine import Simulation
+    from parsph.scene import load_scene
+
+    sim = Simulation(load_scene("polytrope", ["initial.n=4000", "initial.index=1",
+                                              "initial.base=lattice", "initial.relax=0"]),
+                     comm=MPI.COMM_SELF, out_dir=None, quiet=True)
+    r = np.sort(np.linalg.norm(sim.store["pos"], axis=1))
+    x = np.pi * r
+    exact = (np.sin(x) - x * np.cos(x)) / np.pi
+    f = (np.arange(r.size) + 0.5) / r.size
+    assert np.max(np.abs(exact - f)) < 1e-6
 
 
 @pytest.mark.parametrize("n,xi1,dtheta1", [(1.0, np.pi, -1 / np.pi), (1.5, 3.65375, -0.20330),

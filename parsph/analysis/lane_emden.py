@@ -54,10 +54,11 @@ class LaneEmden:
 
 
 @lru_cache(maxsize=16)
-def solve(n: float, points: int = 4001) -> LaneEmden:
-    """theta, theta' on a grid from 0 to the first zero (n < 5)."""
-    if n >= 5:
-        raise ValueError("polytropes with n >= 5 have infinite radius")
+def solve(n: float, points: int = 4001, xi_max: float | None = None) -> LaneEmden:
+    """theta, theta' on a grid from 0 to the first zero, or to ``xi_max`` (which
+    n >= 5, with no zero, needs; then ``xi1`` is just the end of the grid)."""
+    if n >= 5 and xi_max is None:
+        raise ValueError("polytropes with n >= 5 have infinite radius: give xi_max")
     x0 = 1e-6  # series: theta = 1 - x^2/6 + n x^4/120
     y0 = [1.0 - x0**2 / 6.0 + n * x0**4 / 120.0, -x0 / 3.0 + n * x0**3 / 30.0]
 
@@ -70,12 +71,17 @@ def solve(n: float, points: int = 4001) -> LaneEmden:
 
     surface.terminal = True
     surface.direction = -1
-    sol = solve_ivp(rhs, (x0, 50.0), y0, events=surface, rtol=1e-12, atol=1e-14,
+    end = 50.0 if xi_max is None else xi_max
+    sol = solve_ivp(rhs, (x0, end), y0, events=surface, rtol=1e-12, atol=1e-14,
                     dense_output=True, method="DOP853")
-    xi1 = float(sol.t_events[0][0])
+    zero = sol.t_events[0].size > 0
+    if not zero and xi_max is None:
+        raise ValueError(f"theta has no zero below xi = {end:g} for n = {n:g}")
+    xi1 = float(sol.t_events[0][0]) if zero else end
     xi = np.concatenate([[0.0], np.linspace(x0, xi1, points - 1)])
     y = sol.sol(xi[1:])
     theta = np.concatenate([[1.0], y[0]])
     dtheta = np.concatenate([[0.0], y[1]])
-    theta[-1] = 0.0
+    if zero:
+        theta[-1] = 0.0
     return LaneEmden(n, xi, theta, dtheta)
