@@ -8,6 +8,7 @@ assigned by the engine in generation order.
 """
 from __future__ import annotations
 
+from parsph.ics.cloud import RotatingCloud
 from parsph.ics.from_file import FromFile
 from parsph.ics.generators import (CollidingStreams, Lattice, Noh, RandomSphere, Sedov,
                                    ShockTube)
@@ -16,5 +17,6 @@ from parsph.ics.gravitating import Evrard, Plummer, Polytrope
 
 GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams, Lattice, RandomSphere,
                                   Noh, RandomBox, Glass, Evrard, Plummer, Polytrope, FromFile)}
+GENERATORS[RotatingCloud.kind] = RotatingCloud
 
 __all__ = ["GENERATORS"]
