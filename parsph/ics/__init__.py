@@ -9,6 +9,7 @@ assigned by the engine in generation order.
 from __future__ import annotations
 
 from parsph.ics.cloud import RotatingCloud
+from parsph.ics.encounter import Encounter
 from parsph.ics.from_file import FromFile
 from parsph.ics.generators import (CollidingStreams, Lattice, Noh, RandomSphere, Sedov,
                                    ShockTube)
@@ -18,5 +19,6 @@ from parsph.ics.gravitating import Evrard, Plummer, Polytrope
 GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams, Lattice, RandomSphere,
                                   Noh, RandomBox, Glass, Evrard, Plummer, Polytrope, FromFile)}
 GENERATORS[RotatingCloud.kind] = RotatingCloud
+GENERATORS[Encounter.kind] = Encounter
 
 __all__ = ["GENERATORS"]
