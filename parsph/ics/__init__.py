@@ -20,5 +20,6 @@ GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams, Lattice, R
                                   Noh, RandomBox, Glass, Evrard, Plummer, Polytrope, FromFile)}
 GENERATORS[RotatingCloud.kind] = RotatingCloud
 GENERATORS[Encounter.kind] = Encounter
+from parsph.ics.embedded import EmbeddedPolytrope; GENERATORS[EmbeddedPolytrope.kind] = EmbeddedPolytrope  # noqa: E402, E702
 
 __all__ = ["GENERATORS"]

@@ -27,6 +27,8 @@ CASES = {
     "cold_evrard": ("evrard", ["initial.n=1000", "initial.u0=0.001", "run.max_steps=30"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
+    "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",
+                                                "initial.relax=0", "run.max_steps=20"]),
 }
 FIELDS = ("id", "pos", "vel", "u", "h", "rho", "acc", "phi")
 
