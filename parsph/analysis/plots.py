@@ -123,7 +123,9 @@ def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at:
         extent = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
     images = [_image(d, kind, axis, at, npix, extent) for d in data]
     values = np.concatenate([im[0][im[0] > 0] for im in images] or [np.ones(1)])
-    vmin, vmax = (np.percentile(values, 1), values.max()) if values.size else (1e-30, 1.0)
+    vmax = values.max()
+    # six decades: isolated particles (huge h, tiny column) would stretch the scale
+    vmin = max(np.percentile(values, 1), vmax * 1e-6)
     plt = _figure()
     k = len(images)
     fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.0, 3.6), squeeze=False)
