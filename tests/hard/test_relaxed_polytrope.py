@@ -17,7 +17,7 @@ from parsph.analysis.errors import lane_emden_profile_error
 pytestmark = pytest.mark.hard
 
 N = int(os.environ.get("PARSPH_POLYTROPE_N", "2000"))
-#: measured worst shell deviation over 10 t_dyn: 2,000 particles 4.9%, 20,000 see docs
+#: measured worst shell deviation over 10 t_dyn: 2,000 particles 4.8%, 20,000 particles 1.7%
 BOUND = 0.05 if N >= 10000 else 0.06
 
 
