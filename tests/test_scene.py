@@ -25,6 +25,35 @@ def test_every_catalogue_scene_is_valid():
         load_scene(name)
 
 
+#: the scenes the thesis's work needs (the catalogue may hold more)
+REQUIRED = ("sod", "sedov", "noh", "colliding_streams", "evrard", "polytrope",
+            "oscillating_polytrope", "plummer", "capture", "cloud_collapse")
+
+
+def header(path) -> str:
+    lines = []
+    for line in path.read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("# "))
+    return " ".join(lines)
+
+
+def test_catalogue_scenes_say_what_they_show_and_how_long_they_take():
+    """Every shipped scene opens with a comment header: what it shows, and its
+    measured wall time at the default resolution ("N s" or "N min", on one
+    core or on 2 cores)."""
+    import re
+
+    scenes = catalogue()
+    assert set(REQUIRED) <= set(scenes), sorted(set(REQUIRED) - set(scenes))
+    timing = re.compile(r"\d+(\.\d+)?\s*(s|min|minutes?)\b[^.;]*\bon (one|1|2) cores?")
+    for name, path in scenes.items():
+        text = header(path)
+        assert len(text) > 40, f"{name}: no comment header"
+        assert timing.search(text), f"{name}: the header gives no run time on 1 or 2 cores"
+
+
 def test_unknown_key_names_nearest():
     raw = base()
     raw["viscosity"]["alpah"] = 1.0
