@@ -86,6 +86,7 @@ class Effect:
 
 def assemble(scene) -> list[Effect]:
     """The effects a scene asks for, and nothing else."""
+    from parsph.physics.conductivity import PriceConductivity
     from parsph.physics.density import SPHDensity
     from parsph.physics.eos import EquationOfState
     from parsph.physics.gravity import SelfGravity
@@ -102,6 +103,8 @@ def assemble(scene) -> list[Effect]:
         effects.append(PressureForce(scene))
     if scene.viscosity is not None:
         effects.append(MonaghanGingold(scene))
+    if scene.conductivity is not None:
+        effects.append(PriceConductivity(scene))
     if scene.gravity is not None:
         effects.append(SelfGravity(scene))
     for table, cls in REGISTERED.items():

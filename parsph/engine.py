@@ -63,6 +63,7 @@ class ForceContext:
     norm: float = 1.0
     support: float = 2.0
     viscosity: tuple | None = None
+    conductivity: float | None = None  # alpha_u of the artificial conductivity, or off
     balsara: np.ndarray | None = None
     evaluated: bool = False  # True after the first evaluation (iterative h and |a_old| need one)
     length_scale: float = 1.0  # side of the key cube: the scale of the particle set
@@ -202,7 +203,8 @@ class Simulation:
         if self.scene.needs_h:
             out.append("smoothing ghosts: pos")
         if any("neighbours" in e.stages() for e in self.effects):
-            out.append("density ghosts: pos, mass, h, vel")
+            out.append("density ghosts: pos, mass, h, vel"
+                       + (", u" if self.scene.conductivity is not None else ""))
             if self._refresh_fields:
                 out.append("refresh: " + ", ".join(self._refresh_fields))
         if self.scene.gravity is not None:
@@ -280,6 +282,8 @@ class Simulation:
             fields = {"pos": S["pos"], "key": self.keys, "id": S["id"]}
             if radius is None:
                 fields.update(mass=S["mass"], h=S["h"], vel=self._vel_own)
+                if self.scene.conductivity is not None:  # the conductivity reads u_j
+                    fields["u"] = self._u_own
             g = self.halo.send(fields)
             nl, n = self.halo.n_lower, S.n
             W = ParticleStore(n + self.halo.n_ghosts, S.names)
@@ -296,7 +300,9 @@ class Simulation:
         ctx.targets = np.arange(nl, nl + n)
         if "vel" in g:
             ctx.vel = np.concatenate([g["vel"][:nl], self._vel_own, g["vel"][nl:]])
-        if self._u_own is not None:
+        if "u" in g:
+            ctx.u = np.concatenate([g["u"][:nl], self._u_own, g["u"][nl:]])
+        elif self._u_own is not None:
             ctx.u = np.concatenate([np.zeros(nl), self._u_own, np.zeros(self.halo.n_ghosts - nl)])
         self.domain.exchange_counts["ghosts"] = self.halo.n_ghosts
 

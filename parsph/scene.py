@@ -102,6 +102,13 @@ class ViscosityParams:
 
 
 @dataclass(frozen=True)
+class ConductivityParams:
+    kind: str = param("price", "artificial conductivity (thermal diffusion of u)",
+                      choices=("price",))
+    alpha_u: float = param(1.0, "coefficient alpha_u of the conductivity term", min=0.0)
+
+
+@dataclass(frozen=True)
 class IntegratorParams:
     kind: str = param("leapfrog", "time integrator: kick-drift-kick leapfrog, or embedded "
                       "improved Euler (Heun) with error control", choices=("leapfrog", "heun"))
@@ -159,6 +166,7 @@ TABLES: dict[str, type] = {
     "hydro": HydroParams,
     "eos": EosParams,
     "viscosity": ViscosityParams,
+    "conductivity": ConductivityParams,
     "integrator": IntegratorParams,
     "gravity": GravityParams,
     "checkpoint": CheckpointParams,
@@ -179,6 +187,7 @@ class Scene:
     hydro: HydroParams | None = None
     eos: EosParams | None = None
     viscosity: ViscosityParams | None = None
+    conductivity: ConductivityParams | None = None
     gravity: GravityParams | None = None
     extra: dict = dataclasses.field(default_factory=dict)  # tables of registered effects
     source: dict = dataclasses.field(default_factory=dict, compare=False)
@@ -313,7 +322,8 @@ def build_scene(raw: dict) -> Scene:
                   checkpoint=tables.get("checkpoint", CheckpointParams()),
                   units=tables.get("units"),
                   hydro=tables.get("hydro"), eos=tables.get("eos"),
-                  viscosity=tables.get("viscosity"), gravity=tables.get("gravity"),
+                  viscosity=tables.get("viscosity"), conductivity=tables.get("conductivity"),
+                  gravity=tables.get("gravity"),
                   extra={t: v for t, v in tables.items() if t not in BUILTIN_TABLES},
                   source=copy.deepcopy(raw))
     _check_combination(scene)
@@ -329,6 +339,9 @@ def _check_combination(s: Scene) -> None:
         raise SceneError("[eos] is set but [hydro] is not: add [hydro] or remove [eos]")
     if s.viscosity is not None and s.hydro is None:
         raise SceneError("[viscosity] needs [hydro]")
+    if s.conductivity is not None and not s.energy_equation:
+        raise SceneError("[conductivity] diffuses internal energy: it needs [hydro] and an "
+                         "[eos] with an energy equation (kind = 'ideal' or 'h2_he')")
     if s.hydro is None and s.gravity is None and not s.extra:
         raise SceneError("nothing to compute: the scene switches on no force ([hydro], [gravity])")
     d = s.domain

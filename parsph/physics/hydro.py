@@ -24,13 +24,15 @@ from parsph.tree.octree import pair_offset
 
 @njit(cache=True)
 def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim, norm, kernel,
-                visc, balsara, acc, du, mumax):
+                visc, balsara, acc, du, mumax, cond, u, P):
     """Adds the accelerations of particle targets[t] to acc[t]; sets du[t], mumax[t].
 
     prho2 = P / rho^2 per particle. visc: None or (alpha, beta, eta2).
     balsara: None or the per-particle switch f_i. du: None (no energy
     equation) or the output array. mumax: None (no viscosity) or the array
-    receiving max_j |mu_ij| for the viscous time-step criterion."""
+    receiving max_j |mu_ij| for the viscous time-step criterion. cond: None
+    (no conductivity) or alpha_u of the artificial conductivity
+    (parsph.physics.conductivity), which reads u and P of both particles."""
     for t in range(targets.size):
         i = targets[t]
         ax = 0.0
@@ -68,6 +70,10 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
             az -= f * dz
             if du is not None:
                 dui += mass[j] * (prho2[i] + 0.5 * pi_ij) * gw * vdotr
+                if cond is not None:
+                    rho_ij = 0.5 * (rho[i] + rho[j])
+                    vsig = math.sqrt(abs(P[i] - P[j]) / rho_ij)
+                    dui += mass[j] * cond * vsig * (u[i] - u[j]) * gw * r / rho_ij
         acc[t, 0] += ax
         acc[t, 1] += ay
         acc[t, 2] += az
@@ -102,7 +108,9 @@ class PressureForce(Effect):
         hydro_force(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], ctx.vel, s["mass"], s["h"],
                     s["rho"], s["prho2"], s["cs"], ctx.period, self.scene.domain.dim, ctx.norm,
                     ctx.kernel, ctx.viscosity, s[ctx.balsara] if ctx.balsara else None,
-                    s["acc"][own], du, mumax)
+                    s["acc"][own], du, mumax, ctx.conductivity,
+                    ctx.u if ctx.conductivity is not None else None,
+                    s["P"] if ctx.conductivity is not None else None)
 
     def timestep(self, ctx) -> float:
         """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""
