@@ -25,6 +25,8 @@ CASES = {
     # hard cases (tests/hard) on several ranks
     "sedov_contrast": ("sedov", ["initial.n=12", "initial.u_ambient=1e-6", "run.max_steps=20"]),
     "cold_evrard": ("evrard", ["initial.n=1000", "initial.u0=0.001", "run.max_steps=30"]),
+    "capture": ("capture", ["initial.n_1=400", "initial.n_2=100", "initial.relax=1",
+                            "run.max_steps=20"]),
     "noh_conductivity": ("noh", ["initial.n=3000", "run.max_steps=20", "conductivity.alpha_u=1"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
