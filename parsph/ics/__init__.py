@@ -9,6 +9,7 @@ assigned by the engine in generation order.
 from __future__ import annotations
 
 from parsph.ics.cloud import RotatingCloud
+from parsph.ics.embedded import EmbeddedPolytrope
 from parsph.ics.encounter import Encounter
 from parsph.ics.from_file import FromFile
 from parsph.ics.generators import (CollidingStreams, Lattice, Noh, RandomSphere, Sedov,
@@ -17,9 +18,7 @@ from parsph.ics.glass import Glass, RandomBox
 from parsph.ics.gravitating import Evrard, Plummer, Polytrope
 
 GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams, Lattice, RandomSphere,
-                                  Noh, RandomBox, Glass, Evrard, Plummer, Polytrope, FromFile)}
-GENERATORS[RotatingCloud.kind] = RotatingCloud
-GENERATORS[Encounter.kind] = Encounter
-from parsph.ics.embedded import EmbeddedPolytrope; GENERATORS[EmbeddedPolytrope.kind] = EmbeddedPolytrope  # noqa: E402, E702
+                                  Noh, RandomBox, Glass, Evrard, Plummer, Polytrope,
+                                  RotatingCloud, Encounter, EmbeddedPolytrope, FromFile)}
 
 __all__ = ["GENERATORS"]

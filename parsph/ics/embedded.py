@@ -18,8 +18,8 @@ star or touching its particles.
 
 Equal masses within each component: M / n for the star, rho_medium times the
 shell volume over n_medium for the medium: the medium's particles are 3e-4
-times as heavy as the star's at the defaults (2.5e-3 with 2,000 of them). The star's particles come first (IDs 0 .. n - 1); everything starts
-at rest, the star with the u of its (relaxed) hydrostatic profile, the medium
+times as heavy as the star's at the defaults (2.5e-3 with 2,000 of them).
+The star's particles come first (IDs 0 .. n - 1); everything starts at rest, the star with the u of its (relaxed) hydrostatic profile, the medium
 with one uniform u.
 
 Defaults. u_medium = 0.75 G M / R: measured over 3 dynamical times with
@@ -67,7 +67,8 @@ class EmbeddedPolytrope:
     @dataclass(frozen=True)
     class Params:
         n: int = param(2000, "particles of the star", min=10)
-        index: float = param(1.5, "polytropic index of the star", min=0.0, max=4.9)
+        index: float = param(1.5, "polytropic index of the star", min=0.0, min_exclusive=True,
+                              max=4.9)
         mass: float = param(1.0, "mass M of the star", unit="mass", min=0.0,
                             min_exclusive=True)
         radius: float = param(1.0, "radius R of the star", unit="length", min=0.0,

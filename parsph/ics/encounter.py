@@ -63,12 +63,14 @@ class Encounter:
         mass_1: float = param(1.0, "mass of body 1", unit="mass", min=0.0, min_exclusive=True)
         radius_1: float = param(1.0, "radius of body 1", unit="length", min=0.0,
                                 min_exclusive=True)
-        index_1: float = param(1.5, "polytropic index of body 1", min=0.0, max=4.9)
+        index_1: float = param(1.5, "polytropic index of body 1", min=0.0, min_exclusive=True,
+                              max=4.9)
         n_2: int = param(1000, "particles of body 2 (the protoplanet)", min=10)
         mass_2: float = param(0.001, "mass of body 2", unit="mass", min=0.0, min_exclusive=True)
         radius_2: float = param(0.1, "radius of body 2", unit="length", min=0.0,
                                 min_exclusive=True)
-        index_2: float = param(1.5, "polytropic index of body 2", min=0.0, max=4.9)
+        index_2: float = param(1.5, "polytropic index of body 2", min=0.0, min_exclusive=True,
+                              max=4.9)
         pericentre: float = param(2.0, "pericentre distance q of the point-mass orbit",
                                   unit="length", min=0.0, min_exclusive=True)
         eccentricity: float = param(1.0, "eccentricity e (< 1 bound, 1 parabolic, > 1 "

@@ -146,7 +146,8 @@ class Polytrope:
     @dataclass(frozen=True)
     class Params:
         n: int = param(5000, "number of particles", min=10)
-        index: float = param(1.5, "polytropic index", min=0.0, max=4.9)
+        index: float = param(1.5, "polytropic index", min=0.0, min_exclusive=True,
+                              max=4.9)
         mass: float = param(1.0, "total mass M", unit="mass", min=0.0, min_exclusive=True)
         radius: float = param(1.0, "radius R", unit="length", min=0.0, min_exclusive=True)
         seed: int = param(1, "seed of the random lattice orientation (or glass)", min=0)
