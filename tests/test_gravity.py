@@ -153,8 +153,10 @@ def test_plummer_equilibrium(run, tmp_path):
 
 @pytest.mark.slow
 def test_static_polytrope(run, tmp_path):
-    """n = 1.5 polytrope, N = 5000, viscosity on: the radius of 90% of the mass
-    drifts less than 5% over 10 dynamical times."""
+    """n = 1.5 polytrope, N = 5000, viscosity on (the catalogue scene: a glass
+    stretched and relaxed for 5 dynamical times): the radius of 90% of the mass
+    drifts less than 2% over 10 dynamical times (measured 0.81%; 2.7% from the
+    unrelaxed lattice this test used before)."""
     from parsph.io.snapshot import read_snapshot
 
     run("polytrope", [])
@@ -166,4 +168,4 @@ def test_static_polytrope(run, tmp_path):
     r0 = r90(read_snapshot(snaps[0]))
     assert len(snaps) == 11
     for snap in snaps[1:]:
-        assert abs(r90(read_snapshot(snap)) / r0 - 1) < 0.05, snap.name
+        assert abs(r90(read_snapshot(snap)) / r0 - 1) < 0.02, snap.name
