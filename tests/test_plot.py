@@ -46,3 +46,24 @@ def test_plot_commands(tmp_path):
     p = subprocess.run(PARSPH + ["plot", "column", str(tmp_path / "nope.h5")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 1 and "not a readable parsph snapshot" in p.stderr
+    # several snapshots: one panel each, on one window and colour scale
+    snaps = [str(tmp_path / "snap_0000.h5"), str(snap)]
+    out = tmp_path / "panels.png"
+    p = subprocess.run(PARSPH + ["plot", "column", *snaps, "--extent", "-0.4", "0.4", "-0.4", "0.4",
+                                 "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert out.stat().st_size > 10000 and out.read_bytes()[:4] == b"\x89PNG"
+    p = subprocess.run(PARSPH + ["plot", "energies", str(tmp_path), str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0 and "takes one source" in p.stderr
+
+
+def test_panels_share_window_and_scale():
+    from parsph.analysis.plots import _image
+
+    g = (np.arange(12) + 0.5) / 12 - 0.5
+    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    d = {"Coordinates": pos, "Masses": np.full(pos.shape[0], 1 / pos.shape[0]),
+         "SmoothingLength": np.full(pos.shape[0], 1.3 / 12), "dim": 3}
+    img, ext, kind, _ = _image(d, "column", 2, 0.0, 64, (-0.3, 0.3, -0.3, 0.3))
+    assert kind == "column" and ext[0] == -0.3 and img.shape == (64, 64)
