@@ -37,10 +37,7 @@ def test_no_conduction_at_uniform_pressure(tmp_path):
     # density is smoothed, so P has a blip there, which the conductivity does act on
     sets = ["initial.p_right=1.0", "initial.rho_right=1.0", "initial.p_left=1.0",
             "initial.rho_left=1.0"]
-    try:
-        _, du0, x, _ = first_du(sets, tmp_path / "a")
-    except SceneError as exc:
-        pytest.skip(f"shock tube keys differ: {exc}")
+    _, du0, x, _ = first_du(sets, tmp_path / "a")
     _, du1, _, _ = first_du(sets + ["conductivity.alpha_u=1"], tmp_path / "b")
     inner = np.abs(x) < 0.9  # the open ends at +-1 have a pressure drop of their own
     assert np.array_equal(du0[inner], du1[inner])

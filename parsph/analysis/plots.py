@@ -119,7 +119,10 @@ def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at:
     scale, so that the panels compare."""
     data = [_snapshot(s) for s in snaps]
     if extent is None:
-        boxes = np.array([_image(d, kind, axis, at, 8, None)[1] for d in data])
+        from parsph.analysis.render import default_extent
+
+        look = 2 if data[0]["dim"] == 2 else axis
+        boxes = np.array([default_extent(d["Coordinates"], look) for d in data])
         extent = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
     images = [_image(d, kind, axis, at, npix, extent) for d in data]
     values = np.concatenate([im[0][im[0] > 0] for im in images] or [np.ones(1)])

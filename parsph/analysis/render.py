@@ -73,16 +73,22 @@ def _scatter(img, x0, y0, dpix, px, py, pz, mass, h, mode, table, norm):
                     img[k, i] += mass[j] * norm * hinv * hinv * w_shape(q, 0)
 
 
+def default_extent(pos: np.ndarray, axis: int = 2) -> tuple[float, float, float, float]:
+    """A square window around every particle, seen along ``axis``, padded by 2%."""
+    a, b = [k for k in range(3) if k != axis]
+    lo = min(pos[:, a].min(), pos[:, b].min())
+    hi = max(pos[:, a].max(), pos[:, b].max())
+    pad = 0.02 * (hi - lo) if hi > lo else 1.0
+    return (lo - pad, hi + pad, lo - pad, hi + pad)
+
+
 def render(pos, mass, h, kind: str, axis: int = 2, at: float = 0.0, npix: int = 400,
            extent: tuple[float, float, float, float] | None = None, dim: int = 3):
     """(image, extent) of 'column', 'slice' or 'map2d' looking along ``axis``."""
     a, b = [k for k in range(3) if k != axis]
     px, py, pz = pos[:, a], pos[:, b], pos[:, axis] - at
     if extent is None:
-        lo = min(px.min(), py.min())
-        hi = max(px.max(), py.max())
-        pad = 0.02 * (hi - lo) if hi > lo else 1.0
-        extent = (lo - pad, hi + pad, lo - pad, hi + pad)
+        extent = default_extent(pos, axis)
     x0, x1, y0, y1 = extent
     dpix = max(x1 - x0, y1 - y0) / npix
     img = np.zeros((int(math.ceil((y1 - y0) / dpix)), int(math.ceil((x1 - x0) / dpix))))

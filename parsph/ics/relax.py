@@ -22,6 +22,7 @@ reads the same particles, so results do not depend on the rank count.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -44,7 +45,7 @@ def relaxation_scene(source: dict, initial: dict, K: float, n_index: float,
                      t_relax: float) -> dict:
     """The raw scene that relaxes one polytrope: the run's hydro, viscosity and
     gravity, a barotropic EOS with the Lane-Emden K, the unrelaxed polytrope."""
-    raw = {t: json.loads(json.dumps(source[t])) for t in KEPT_TABLES if t in source}
+    raw = {t: copy.deepcopy(source[t]) for t in KEPT_TABLES if t in source}
     raw["run"] = {"name": "relax", "t_end": t_relax, "snapshots": False, "output_every": 0}
     raw["eos"] = {"kind": "polytropic", "K": K, "gamma": 1.0 + 1.0 / n_index}
     raw["initial"] = dict(initial, kind="polytrope", relax=0.0)
