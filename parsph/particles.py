@@ -36,6 +36,8 @@ FIELDS: dict[str, FieldSpec] = {
     "divv": FieldSpec((), np.float64, "VelocityDivergence", "div v"),
     "curlv": FieldSpec((), np.float64, "VelocityCurl", "|curl v|"),
     "balsara": FieldSpec((), np.float64, "BalsaraSwitch", "Balsara switch f"),
+    "gradv": FieldSpec((3, 3), np.float64, None, "velocity gradient d v_a / d x_b "
+                       "(viscosity reconstruction)"),
     "phi": FieldSpec((), np.float64, "Potential", "gravitational potential"),
     "agrav": FieldSpec((3,), np.float64, "GravAccelerations", "gravitational acceleration"),
     "vpred": FieldSpec((3,), np.float64, None, "velocity predicted to the force time"),

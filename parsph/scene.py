@@ -99,6 +99,9 @@ class ViscosityParams:
     beta: float = param(2.0, "quadratic viscosity coefficient", min=0.0)
     eta2: float = param(0.01, "eta^2 / h_ij^2 in mu_ij", min=0.0, min_exclusive=True)
     balsara: bool = param(False, "Balsara shear switch")
+    reconstruct: bool = param(False, "v_ij in mu_ij from the velocities linearly reconstructed "
+                              "to the pair midpoint, van Leer limited (Frontiere et al. 2017, "
+                              "Rosswog 2020): no viscosity in a smooth (linear) compression")
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ VARIANTS = [
              "hydro.h_method=iterative", "hydro.kernel=gaussian"]),
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20"]),
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "viscosity.balsara=true"]),
+    ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "viscosity.reconstruct=true",
+             "conductivity.alpha_u=1"]),
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "viscosity=off"]),
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "eos.kind=isothermal"]),
     ("evrard", ["initial.n=300", "run.max_steps=2"]),

@@ -67,6 +67,7 @@ def test_sedov_shock_radius_and_energy(run, tmp_path):
     [],
     ["integrator.kind=heun"],
     ["viscosity.balsara=true"],
+    ["viscosity.reconstruct=true"],
     ["hydro.kernel=gaussian", "hydro.h_method=iterative"],
 ])
 def test_momentum_conserved_to_round_off(run, tmp_path, sets):

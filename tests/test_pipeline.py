@@ -168,15 +168,16 @@ def record_force_calls(monkeypatch):
     return calls
 
 
-VISC, BALSARA, DU, MUMAX = 14, 15, 17, 18  # argument positions of hydro_force
+VISC, BALSARA, DU, MUMAX, GRADV = 14, 15, 17, 18, 22  # argument positions of hydro_force
 
 
-@pytest.mark.parametrize("sets, visc, balsara", [
-    (["viscosity=off"], False, False),
-    ([], True, False),
-    (["viscosity.balsara=true"], True, True),
+@pytest.mark.parametrize("sets, visc, balsara, recon", [
+    (["viscosity=off"], False, False, False),
+    ([], True, False, False),
+    (["viscosity.balsara=true"], True, True, False),
+    (["viscosity.reconstruct=true"], True, False, True),
 ])
-def test_force_loop_specialisation(sets, visc, balsara, tmp_path, monkeypatch):
+def test_force_loop_specialisation(sets, visc, balsara, recon, tmp_path, monkeypatch):
     calls = record_force_calls(monkeypatch)
     stepped("sod", SMALL_SOD + sets, tmp_path)
     assert len(calls) == 2  # the first evaluation and the one of the leapfrog step
@@ -184,12 +185,14 @@ def test_force_loop_specialisation(sets, visc, balsara, tmp_path, monkeypatch):
         assert (args[VISC] is None) == (not visc)
         assert (args[MUMAX] is None) == (not visc)
         assert (args[BALSARA] is None) == (not balsara)
+        assert (args[GRADV] is None) == (not recon)
         assert args[DU] is not None  # ideal gas: the energy equation is on
         # the specialisation numba compiled and ran: none types for the absent terms
         assert types in FORCE.signatures
         assert (types[VISC] == numba.types.none) == (not visc)
         assert (types[BALSARA] == numba.types.none) == (not balsara)
         assert (types[MUMAX] == numba.types.none) == (not visc)
+        assert (types[GRADV] == numba.types.none) == (not recon)
         assert (types[DU] == numba.types.none) is False
 
 

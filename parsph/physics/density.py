@@ -5,6 +5,11 @@
 When a switch needs them (Balsara), the same loop also gives
     (div v)_i  = (1/rho_i) sum_j m_j (v_j - v_i) . grad_i W_ij
     (curl v)_i = (1/rho_i) sum_j m_j (v_i - v_j) x grad_i W_ij
+and, for the velocity reconstruction of the viscosity, the linearly exact
+velocity gradient (the matrix-corrected SPH gradient, e.g. Rosswog 2015)
+    (grad v)_i = B_i M_i^-1,  B_i = sum_j m_j (v_j - v_i) (x) grad_i W_ij,
+                              M_i = sum_j m_j (x_j - x_i) (x) grad_i W_ij,
+exact for any linear velocity field whatever the particle order.
 """
 from __future__ import annotations
 
@@ -18,11 +23,56 @@ from parsph.kernels import kernel_dw, kernel_w
 from parsph.tree.octree import pair_offset
 
 
+@njit(cache=True, inline="always")
+def _corrected_gradient(b, m, dim, rho, inv, out):
+    """out = b m^-1 on the first ``dim`` axes: the gradient that is exact for a linear
+    field. m is close to -rho * identity; where it is nearly singular (too few or
+    coplanar neighbours) out falls back to the plain SPH gradient -b / rho.
+    inv: 3x3 scratch."""
+    out[:, :] = 0.0
+    if dim == 1:
+        det = m[0, 0]
+    elif dim == 2:
+        det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    else:
+        det = (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+               - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+               + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+    if not abs(det) > 1e-3 * rho ** dim:
+        for a in range(dim):
+            for c in range(dim):
+                out[a, c] = -b[a, c] / rho
+        return
+    if dim == 1:
+        inv[0, 0] = 1.0 / det
+    elif dim == 2:
+        inv[0, 0], inv[0, 1] = m[1, 1] / det, -m[0, 1] / det
+        inv[1, 0], inv[1, 1] = -m[1, 0] / det, m[0, 0] / det
+    else:
+        for a in range(3):
+            a1, a2 = (a + 1) % 3, (a + 2) % 3
+            for c in range(3):
+                c1, c2 = (c + 1) % 3, (c + 2) % 3
+                inv[c, a] = (m[a1, c1] * m[a2, c2] - m[a1, c2] * m[a2, c1]) / det
+    for a in range(dim):
+        for c in range(dim):
+            acc = 0.0
+            for d in range(dim):
+                acc += b[a, d] * inv[d, c]
+            out[a, c] = acc
+
+
 @njit(cache=True)
-def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho, divv, curlv):
+def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho, divv, curlv,
+                gradv):
     """rho[t] for particle targets[t], summed along its neighbour list (canonical order).
 
-    ``vel`` None: density only (the div/curl terms are compiled out)."""
+    ``vel`` None: density only (the velocity terms are compiled out). Otherwise
+    divv, curlv (None or outputs) get div v and |curl v|, and gradv (None or an
+    (n, 3, 3) output) the corrected gradient d v_a / d x_b."""
+    b = np.zeros((3, 3))
+    m = np.zeros((3, 3))
+    inv = np.zeros((3, 3))
     for t in range(targets.size):
         i = targets[t]
         s = 0.0
@@ -30,6 +80,9 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
         cx = 0.0
         cy = 0.0
         cz = 0.0
+        if gradv is not None:
+            b[:, :] = 0.0
+            m[:, :] = 0.0
         for n in range(off[t], off[t + 1]):
             j = idx[n]
             dx, dy, dz = pair_offset(pos, i, j, period)
@@ -46,10 +99,22 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
                     cx += g * (vy * dz - vz * dy)
                     cy += g * (vz * dx - vx * dz)
                     cz += g * (vx * dy - vy * dx)
+                    if gradv is not None:
+                        # b = sum g v_ij (x) x_ij, m = sum g x_ij (x) x_ij: the signs of
+                        # B and M above cancel in B M^-1
+                        d = (dx, dy, dz)
+                        v = (vx, vy, vz)
+                        for a in range(3):
+                            for c in range(3):
+                                b[a, c] += g * v[a] * d[c]
+                                m[a, c] += g * d[a] * d[c]
         rho[t] = s
-        if vel is not None:
+        if divv is not None:
             divv[t] = dv / s
+        if curlv is not None:
             curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / s
+        if gradv is not None:
+            _corrected_gradient(b, m, dim, s, inv, gradv[t])
 
 
 class SPHDensity(Effect):
@@ -69,8 +134,10 @@ class SPHDensity(Effect):
         self.kernel = KERNEL_CODES[p.kernel]
         self.norm = kernel_norm(self.kernel, dim)
         self.support = SUPPORT[self.kernel]
-        self.divcurl = scene.viscosity is not None and scene.viscosity.balsara
-        extra = ("divv", "curlv") if self.divcurl else ()
+        visc = scene.viscosity
+        self.divcurl = visc is not None and visc.balsara
+        self.gradient = visc is not None and visc.reconstruct
+        extra = (("divv", "curlv") if self.divcurl else ()) + (("gradv",) if self.gradient else ())
         self.fields = ("rho",) + extra
         self.writes = {"density": ("rho",) + extra}
 
@@ -109,12 +176,13 @@ class SPHDensity(Effect):
     def density(self, ctx) -> None:
         s = ctx.store
         own = ctx.own
-        vel = ctx.vel if self.divcurl else None
+        vel = ctx.vel if self.divcurl or self.gradient else None
         divv = s["divv"][own] if self.divcurl else None
         curlv = s["curlv"][own] if self.divcurl else None
+        gradv = s["gradv"][own] if self.gradient else None
         density_sum(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], s["mass"], s["h"],
                     ctx.period, self.scene.domain.dim, self.norm, self.kernel, vel,
-                    s["rho"][own], divv, curlv)
+                    s["rho"][own], divv, curlv, gradv)
 
 
 

@@ -18,13 +18,13 @@ from numba import njit
 
 from parsph.effects import Effect
 from parsph.kernels import kernel_dw
-from parsph.physics.viscosity import mg_viscosity
+from parsph.physics.viscosity import mg_viscosity, reconstructed_vdotr
 from parsph.tree.octree import pair_offset
 
 
 @njit(cache=True)
 def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim, norm, kernel,
-                visc, balsara, acc, du, mumax, cond, u, P):
+                visc, balsara, acc, du, mumax, cond, u, P, gradv, eta_crit):
     """Adds the accelerations of particle targets[t] to acc[t]; sets du[t], mumax[t].
 
     prho2 = P / rho^2 per particle. visc: None or (alpha, beta, eta2).
@@ -32,7 +32,10 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
     equation) or the output array. mumax: None (no viscosity) or the array
     receiving max_j |mu_ij| for the viscous time-step criterion. cond: None
     (no conductivity) or alpha_u of the artificial conductivity
-    (parsph.physics.conductivity), which reads u and P of both particles."""
+    (parsph.physics.conductivity), which reads u and P of both particles.
+    gradv: None, or the velocity gradients (every row, ghosts too) with which mu_ij
+    uses the limited midpoint reconstruction of v_ij (parsph.physics.viscosity)
+    and its close-pair damping below r_ij / h_ij = eta_crit."""
     for t in range(targets.size):
         i = targets[t]
         ax = 0.0
@@ -58,12 +61,16 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
             pi_ij = 0.0
             if visc is not None:
                 if vdotr < 0.0:
-                    mu = hij * vdotr / (r2 + visc[2] * hij * hij)
-                    pi_ij = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]),
-                                         visc[0], visc[1])
-                    if balsara is not None:
-                        pi_ij *= 0.5 * (balsara[i] + balsara[j])
-                    mmax = max(mmax, -mu)
+                    vr = vdotr
+                    if gradv is not None:
+                        vr = reconstructed_vdotr(gradv, i, j, dx, dy, dz, vdotr, r, hij, eta_crit)
+                    if vr < 0.0:
+                        mu = hij * vr / (r2 + visc[2] * hij * hij)
+                        pi_ij = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]),
+                                             visc[0], visc[1])
+                        if balsara is not None:
+                            pi_ij *= 0.5 * (balsara[i] + balsara[j])
+                        mmax = max(mmax, -mu)
             f = mass[j] * (prho2[i] + prho2[j] + pi_ij) * gw
             ax -= f * dx
             ay -= f * dy
@@ -110,7 +117,9 @@ class PressureForce(Effect):
                     ctx.kernel, ctx.viscosity, s[ctx.balsara] if ctx.balsara else None,
                     s["acc"][own], du, mumax, ctx.conductivity,
                     ctx.u if ctx.conductivity is not None else None,
-                    s["P"] if ctx.conductivity is not None else None)
+                    s["P"] if ctx.conductivity is not None else None,
+                    s[ctx.reconstruct[0]] if ctx.reconstruct else None,
+                    ctx.reconstruct[1] if ctx.reconstruct else 0.0)
 
     def timestep(self, ctx) -> float:
         """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""

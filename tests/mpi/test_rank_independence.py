@@ -27,7 +27,10 @@ CASES = {
     "cold_evrard": ("evrard", ["initial.n=1000", "initial.u0=0.001", "run.max_steps=30"]),
     "capture": ("capture", ["initial.n_1=400", "initial.n_2=100", "initial.relax=1",
                             "run.max_steps=20"]),
-    "noh_conductivity": ("noh", ["initial.n=3000", "run.max_steps=20", "conductivity.alpha_u=1"]),
+    "noh_conductivity": ("noh", ["initial.n=3000", "run.max_steps=20", "conductivity.alpha_u=1",
+                                 "viscosity.reconstruct=false"]),
+    # the catalogue scene: the velocity gradients reach the ghosts with the refresh
+    "noh_reconstruct": ("noh", ["initial.n=3000", "run.max_steps=20"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
     "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",
