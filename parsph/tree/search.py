@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from parsph.tree.octree import box_box_dist2, box_dist2, pair_dist2
+from parsph.tree.octree import box_box_dist2, box_dist2, min_image, pair_dist2
 
 
 @njit(cache=True, inline="always")
@@ -238,6 +238,30 @@ def _gather(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, 
     return m
 
 
+@njit(cache=True, inline="always")
+def _copy_coordinates(pos, cand, nc, cpos):
+    """cpos[k, c] = pos[cand[c], k]: the group's candidates as contiguous rows, so that
+    the distance loop below runs on unit-stride arrays."""
+    for c in range(nc):
+        j = cand[c]
+        cpos[0, c] = pos[j, 0]
+        cpos[1, c] = pos[j, 1]
+        cpos[2, c] = pos[j, 2]
+
+
+@njit(cache=True, inline="always")
+def _distances2(pos, i, cpos, nc, period, d2):
+    """d2[c] = squared minimum-image distance from particle i to candidate c, with the
+    same operations as ``pair_dist2`` (so the same bits), branch-free enough for SIMD."""
+    x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+    p0, p1, p2 = period[0], period[1], period[2]
+    for c in range(nc):
+        dx = min_image(x0 - cpos[0, c], p0)
+        dy = min_image(x1 - cpos[1, c], p1)
+        dz = min_image(x2 - cpos[2, c], p2)
+        d2[c] = dx * dx + dy * dy + dz * dz
+
+
 @njit(cache=True)
 def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
                           period, off, idx, cand):
@@ -248,6 +272,9 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
     half = 0.5 * support
     cap = idx.size
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    cpos = np.empty((3, cand.size))
+    ch = np.empty(cand.size)
+    d2 = np.empty(cand.size)
     m = 0
     for g in range(groups.size):
         gnode = groups[g]
@@ -257,16 +284,19 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
                      period, cand)
         if nc < 0:
             return -2
+        _copy_coordinates(pos, cand, nc, cpos)
+        for c in range(nc):
+            ch[c] = h[cand[c]]
         for i in range(a, b):
             off[i - lo] = m
             hi_ = h[i]
+            _distances2(pos, i, cpos, nc, period, d2)
             for c in range(nc):
-                j = cand[c]
-                rr = half * (hi_ + h[j])
-                if pair_dist2(pos, i, j, period) < rr * rr:
+                rr = half * (hi_ + ch[c])
+                if d2[c] < rr * rr:
                     if m == cap:
                         return -1
-                    idx[m] = j
+                    idx[m] = cand[c]
                     m += 1
     off[hi - lo] = m
     return m
@@ -287,6 +317,8 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
         return 0
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     buf = np.empty(cand.size)
+    cpos = np.empty((3, cand.size))
+    d2 = np.empty(cand.size)
     one = np.empty(1, np.int64)
     res = np.empty(1)
     for g in range(groups.size):
@@ -304,16 +336,15 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
                      period, cand)
         if nc < 0:
             return -2
+        _copy_coordinates(pos, cand, nc, cpos)
         for i in range(a, b):
             r2 = guess[i - lo] * guess[i - lo]
+            _distances2(pos, i, cpos, nc, period, d2)
             m = 0
             for c in range(nc):
-                j = cand[c]
-                if j != i:
-                    d2 = pair_dist2(pos, i, j, period)
-                    if d2 < r2:
-                        buf[m] = d2
-                        m += 1
+                if d2[c] < r2 and cand[c] != i:
+                    buf[m] = d2[c]
+                    m += 1
             if m >= kk:
                 out[i - lo] = np.sqrt(select_kth(buf, m, kk - 1))
             else:
