@@ -291,13 +291,13 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
             off[i - lo] = m
             hi_ = h[i]
             _distances2(pos, i, cpos, nc, period, d2)
+            if m + nc > cap:
+                return -1
             for c in range(nc):
+                # branch-free compaction: a mispredicted branch per candidate costs more
                 rr = half * (hi_ + ch[c])
-                if d2[c] < rr * rr:
-                    if m == cap:
-                        return -1
-                    idx[m] = cand[c]
-                    m += 1
+                idx[m] = cand[c]
+                m += 1 if d2[c] < rr * rr else 0
     off[hi - lo] = m
     return m
 
@@ -342,9 +342,8 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
             _distances2(pos, i, cpos, nc, period, d2)
             m = 0
             for c in range(nc):
-                if d2[c] < r2 and cand[c] != i:
-                    buf[m] = d2[c]
-                    m += 1
+                buf[m] = d2[c]
+                m += 1 if (d2[c] < r2) & (cand[c] != i) else 0
             if m >= kk:
                 out[i - lo] = np.sqrt(select_kth(buf, m, kk - 1))
             else:
