@@ -28,7 +28,7 @@ from numba import njit
 
 from parsph.physics.gravity import GROUP_SIZE, accepts, combine_top, node_moments
 from parsph.tree.octree import node_hboxes, node_hmax
-from parsph.tree.search import groups_of_range
+from parsph.tree.search import walk_groups
 
 #: per node sent: M, com (3), Q (6), hbox_lo (3), hbox_hi (3), size
 NODE_REC = 17
@@ -56,7 +56,7 @@ class EssentialTree:
     pos: np.ndarray  # own particles, then imported ones
     mass: np.ndarray
     hg: np.ndarray
-    groups: np.ndarray  # walk groups (all within own subtrees)
+    groups: np.ndarray  # walk groups: rows of own-particle ranges (first, last)
     imported_nodes: int = 0
     imported_particles: int = 0
 
@@ -183,7 +183,6 @@ class GravityExchange:
                 seg_of_top[int(ti[a])] = (a, b, int(pstart[a]))
         own_root = dict(zip((int(t) for t in own_top), (int(r) for r in roots)))
         pieces, let_of_top, off = [], np.empty(top.n_nodes, np.int64), 0
-        shift = np.zeros(f.n_nodes, np.int64)
         for i in range(top.n_nodes):
             let_of_top[i] = off
             if not top.leaf[i]:
@@ -192,7 +191,6 @@ class GravityExchange:
             elif i in own_root:
                 r0 = own_root[i]
                 r1 = int(f.next[r0])
-                shift[r0:r1] = off - r0
                 pieces.append(("own", (r0, r1), off))
                 off += r1 - r0
             else:
@@ -233,9 +231,8 @@ class GravityExchange:
                 t["pruned"][sl] = ints[:, 2] == PRUNED
                 first = n_own + p0 + np.concatenate(([0], np.cumsum(ints[:, 3])[:-1]))
                 t["start"][sl], t["end"][sl] = first, first + ints[:, 3]
-        groups = groups_of_range(f.leaf, f.start, f.end, f.next, 0, n_own, GROUP_SIZE)
         return EssentialTree(
-            groups=groups + shift[groups],
+            groups=walk_groups(f.leaf, f.start, f.end, f.next, 0, n_own, GROUP_SIZE),
             pos=np.concatenate([pos, rparts[:, 0:3]]), mass=np.concatenate([mass, rparts[:, 3]]),
             hg=np.concatenate([hg, rparts[:, 4]]), imported_nodes=int(rnodes.shape[0]),
             imported_particles=int(rparts.shape[0]), **t)

@@ -39,7 +39,7 @@ NONE, PLUMMER, KERNEL = 0, 1, 2
 SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}
 GEOMETRIC, RELATIVE = 0, 1
 #: particles per group walk
-GROUP_SIZE = 16
+GROUP_SIZE = 64
 
 
 @njit(cache=True, inline="always")
@@ -75,19 +75,42 @@ def _m4_softened(q: float, hinv: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
-def _pair(dx, dy, dz, hi, hj, mj, soft, eps, G):
-    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz):
-    the law of :func:`softened`, with the Newtonian case of kernel softening beyond
-    the kernel taken without divisions by h."""
+def _kernel_pair(dx, dy, dz, hi, hj, mj, G):
+    """The kernel-softened pull of j on i at offset (dx, dy, dz) and the potential:
+    all three pieces of the law are evaluated and the right one selected (the
+    same operations as :func:`softened`, so the same bits), which lets a loop
+    over pairs run in vector lanes instead of branching per pair."""
     r2 = dx * dx + dy * dy + dz * dz
     hij = 0.5 * (hi + hj)
-    if soft == KERNEL and r2 >= 4.0 * hij * hij:
-        rinv = 1.0 / math.sqrt(r2)
-        fr, ph = rinv * rinv * rinv, -rinv
-    elif soft == NONE and r2 == 0.0:
+    r = math.sqrt(r2)
+    rinv = 1.0 / r
+    hinv = 1.0 / hij
+    q = r * hinv
+    h3inv = hinv * hinv * hinv
+    q2 = q * q
+    q3 = q2 * q
+    qinv = 1.0 / q
+    fr_in = (4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) * h3inv
+    ph_in = (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv
+    fr_out = (8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv
+    ph_out = (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv
+    newton = r2 >= 4.0 * hij * hij or q >= 2.0
+    fr = rinv * rinv * rinv if newton else (fr_in if q < 1.0 else fr_out)
+    ph = -rinv if newton else (ph_in if q < 1.0 else ph_out)
+    gm = G * mj
+    return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
+
+
+@njit(cache=True, inline="always")
+def _pair(dx, dy, dz, hi, hj, mj, soft, eps, G):
+    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz):
+    the law of :func:`softened`."""
+    if soft == KERNEL:
+        return _kernel_pair(dx, dy, dz, hi, hj, mj, G)
+    r2 = dx * dx + dy * dy + dz * dz
+    if soft == NONE and r2 == 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    else:
-        fr, ph = softened(math.sqrt(r2), hij, soft, eps)
+    fr, ph = softened(math.sqrt(r2), 0.5 * (hi + hj), soft, eps)
     gm = G * mj
     return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
 
@@ -196,20 +219,21 @@ def _add_quad(Q, i, m, dx, dy, dz):
 
 
 @njit(cache=True, inline="always")
-def _multipole(dx, dy, dz, node, M, Q, quadrupole, G):
-    """Acceleration and potential at offset (dx, dy, dz) from a node's centre of mass."""
+def _multipole(dx, dy, dz, m, q0, q1, q2, q3, q4, q5, quadrupole, G):
+    """Acceleration and potential at offset (dx, dy, dz) from a node's centre of mass,
+    for its mass m and quadrupole (q0..q5 = Q_xx, Q_yy, Q_zz, Q_xy, Q_xz, Q_yz)."""
     r2 = dx * dx + dy * dy + dz * dz
     rinv = 1.0 / math.sqrt(r2)
     rinv2 = rinv * rinv
-    gm3 = G * M[node] * rinv * rinv2
+    gm3 = G * m * rinv * rinv2
     ax = -gm3 * dx
     ay = -gm3 * dy
     az = -gm3 * dz
-    ph = -G * M[node] * rinv
+    ph = -G * m * rinv
     if quadrupole:
-        qx = Q[node, 0] * dx + Q[node, 3] * dy + Q[node, 4] * dz
-        qy = Q[node, 3] * dx + Q[node, 1] * dy + Q[node, 5] * dz
-        qz = Q[node, 4] * dx + Q[node, 5] * dy + Q[node, 2] * dz
+        qx = q0 * dx + q3 * dy + q4 * dz
+        qy = q3 * dx + q1 * dy + q5 * dz
+        qz = q4 * dx + q5 * dy + q2 * dz
         dqd = dx * qx + dy * qy + dz * qz
         r5 = rinv2 * rinv2 * rinv
         c7 = 2.5 * dqd * r5 * rinv2
@@ -239,19 +263,78 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
     return G * M[node] * l2 < alpha * amin * d2 * d2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q, quadrupole, soft, eps,
+               G, x, y, z, hh, ax, ay, az, ph, acc, phi):
+    """Add the interaction list (nodes, then particles) to particles a..b-1.
+
+    The loops run over the group's particles innermost, each with its own
+    accumulator: every particle still sums its terms in list order (the bits of
+    a particle-by-particle loop), while the independent particles fill the
+    vector lanes."""
+    ng = b - a
+    for k in range(ng):
+        x[k] = pos[a + k, 0]
+        y[k] = pos[a + k, 1]
+        z[k] = pos[a + k, 2]
+        hh[k] = hg[a + k]
+        ax[k] = 0.0
+        ay[k] = 0.0
+        az[k] = 0.0
+        ph[k] = 0.0
+    for c in range(nnod):
+        nd = nodes[c]
+        # the node's data as scalars: loads inside the lane loop would block vectorising
+        c0, c1, c2, m = com[nd, 0], com[nd, 1], com[nd, 2], M[nd]
+        q0, q1, q2, q3, q4, q5 = Q[nd, 0], Q[nd, 1], Q[nd, 2], Q[nd, 3], Q[nd, 4], Q[nd, 5]
+        for k in range(ng):
+            fx, fy, fz, fp = _multipole(x[k] - c0, y[k] - c1, z[k] - c2, m, q0, q1, q2, q3, q4,
+                                        q5, quadrupole, G)
+            ax[k] += fx
+            ay[k] += fy
+            az[k] += fz
+            ph[k] += fp
+    for c in range(npart):
+        j = parts[c]
+        xj, yj, zj, hj, mj = pos[j, 0], pos[j, 1], pos[j, 2], hg[j], mass[j]
+        if soft == KERNEL:
+            for k in range(ng):
+                fx, fy, fz, fp = _kernel_pair(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj, G)
+                other = a + k != j  # a select, not a branch: the loop stays vectorised
+                ax[k] += fx if other else 0.0
+                ay[k] += fy if other else 0.0
+                az[k] += fz if other else 0.0
+                ph[k] += fp if other else 0.0
+        else:
+            for k in range(ng):
+                if a + k != j:
+                    fx, fy, fz, fp = _pair(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj, soft,
+                                           eps, G)
+                    ax[k] += fx
+                    ay[k] += fy
+                    az[k] += fz
+                    ph[k] += fp
+    for k in range(ng):
+        acc[a + k, 0] += ax[k]
+        acc[a + k, 1] += ay[k]
+        acc[a + k, 2] += az[k]
+        phi[a + k] = ph[k]
+
+
+@njit(cache=True, error_model="numpy")  # no zero-division checks: they block SIMD
 def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, box_hi, hbox_lo,
                  hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft,
                  eps, G, acc, phi, inter):
     """Accelerations (added to acc[i]) and potentials phi[i] of the particles
-    of ``groups`` (aold: last |a_grav| per particle, for the relative criterion);
+    of ``groups`` (rows of particle ranges first, last; aold: last |a_grav| per
+    particle, for the relative criterion);
     inter[i] receives the number of interactions. Returns the number of
     walks that needed a ``pruned`` node's contents (0 unless the essential
     tree is incomplete).
 
-    One walk per group (the highest nodes with at most ``GROUP_SIZE``
-    particles): a node is accepted for the whole group by :func:`accepts`
-    with the group's largest gravitational h as the kernel overlap, so every
+    One walk per group (:func:`parsph.tree.search.walk_groups`): a node is
+    accepted for the whole group by :func:`accepts` with the group's box and
+    largest gravitational h as the kernel overlap, so every
     particle of the group meets the criterion at least as strictly as it would
     alone. The walk yields an interaction list (accepted nodes, then particles
     of opened leaves, in walk order) that each particle of the group sums."""
@@ -260,24 +343,40 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, b
     zero = np.zeros(3)
     nodes = np.empty(nn, np.int64)
     parts = np.empty(pos.shape[0], np.int64)
+    biggest = 1
+    for g in range(groups.shape[0]):  # a leaf of coincident particles can exceed GROUP_SIZE
+        biggest = max(biggest, groups[g, 1] - groups[g, 0])
+    # coordinates and accumulators of one group, as separate arrays (see _sum_group)
+    x, y, z, hh = np.empty(biggest), np.empty(biggest), np.empty(biggest), np.empty(biggest)
+    ax, ay, az, ph = np.empty(biggest), np.empty(biggest), np.empty(biggest), np.empty(biggest)
+    glo = np.empty((1, 3))
+    ghi = np.empty((1, 3))
     missing = 0
-    for g in range(groups.size):
-        gn = groups[g]
+    for g in range(groups.shape[0]):
+        a, b = groups[g, 0], groups[g, 1]
         amin = np.inf
-        for i in range(start[gn], end[gn]):
+        hgroup = 0.0
+        for k in range(3):
+            glo[0, k] = np.inf
+            ghi[0, k] = -np.inf
+        for i in range(a, b):
             amin = min(amin, aold[i])
+            hgroup = max(hgroup, hg[i])
+            for k in range(3):
+                glo[0, k] = min(glo[0, k], pos[i, k])
+                ghi[0, k] = max(ghi[0, k], pos[i, k])
         # with no kernel softening the h-boxes are the plain boxes: no overlap reach
-        reach = hgmax[gn] if soft == KERNEL else 0.0
+        reach = hgroup if soft == KERNEL else 0.0
         nnod = 0
         npart = 0
         node = 0
         while node < nn:
             # the test of :func:`accepts`, written out: numba does not inline it here,
             # and a call per visited node made the 51,000-particle walk 58% slower
-            ok = node != gn and boxes_dist2(box_lo, box_hi, gn, hbox_lo, hbox_hi,
-                                            node) > reach * reach
+            # (a node holding group particles overlaps the group's box: never accepted)
+            ok = boxes_dist2(glo, ghi, 0, hbox_lo, hbox_hi, node) > reach * reach
             if ok:
-                d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], box_lo, box_hi, gn, zero)
+                d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, 0, zero)
                 l2 = size[node] * size[node]
                 if criterion == GEOMETRIC:
                     ok = l2 < th2 * d2
@@ -296,35 +395,9 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, b
                 node = nxt[node]
             else:
                 node += 1
-        for i in range(start[gn], end[gn]):
-            x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            ph = 0.0
-            for c in range(nnod):
-                nd = nodes[c]
-                fx, fy, fz, fp = _multipole(x0 - com[nd, 0], x1 - com[nd, 1], x2 - com[nd, 2],
-                                            nd, M, Q, quadrupole, G)
-                ax += fx
-                ay += fy
-                az += fz
-                ph += fp
-            hi_ = hg[i]
-            for c in range(npart):
-                j = parts[c]
-                if j == i:
-                    continue
-                fx, fy, fz, fp = _pair(x0 - pos[j, 0], x1 - pos[j, 1], x2 - pos[j, 2], hi_, hg[j],
-                                       mass[j], soft, eps, G)
-                ax += fx
-                ay += fy
-                az += fz
-                ph += fp
-            acc[i, 0] += ax
-            acc[i, 1] += ay
-            acc[i, 2] += az
-            phi[i] = ph
+        _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q,
+                   quadrupole, soft, eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi)
+        for i in range(a, b):
             inter[i] = nnod + npart
     return missing
 

@@ -184,6 +184,15 @@ def groups_of_range(leaf, start, end, nxt, lo, hi, group_size):
     return out[:m]
 
 
+def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
+    """Particle ranges (rows first, last) that share one gravity walk: the highest
+    nodes with at most ``group_size`` particles (or leaves), in key order. The
+    domain decomposition never cuts such a node, so the groups, and the sums
+    of every particle, do not depend on the number of ranks."""
+    g = groups_of_range(leaf, start, end, nxt, lo, hi, group_size)
+    return np.column_stack([np.maximum(start[g], lo), np.minimum(end[g], hi)])
+
+
 @njit(cache=True)
 def select_kth(buf, m, k):
     """The k-th smallest (0-based) of buf[:m], by in-place quickselect (buf is scratch)."""
