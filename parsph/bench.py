@@ -3,7 +3,11 @@
 hydro_box: 3D periodic box, 40^3 = 64,000 particles (perturbed lattice with
 small random velocities), N_N = 50, M4 kernel, Monaghan-Gingold viscosity, all
 particles active, one step = h + neighbours + density + force + KDK.
-Compilation is excluded (one untimed warm-up step) and reported separately.
+sedov: the 3D blast on 32^3; evrard: 51,000-particle collapse with gravity and
+hydro; plummer: 100,000-particle Plummer sphere, gravity only (kernel softening).
+Compilation is excluded (one untimed warm-up step) and reported separately;
+the accuracy of the run is reported beside the speed (the relative change of
+the total energy over the timed steps, and for gravity the rms force error).
 """
 from __future__ import annotations
 
@@ -20,9 +24,12 @@ CASES = {
     "hydro_box": ("box", []),
     "sedov": ("sedov", []),
     "evrard": ("evrard", ["run.t_end=1e9"]),
+    "plummer": ("plummer", []),
 }
-#: lattice points per axis (hydro_box, sedov) or particles (evrard) when --n is not given
-DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000}
+#: lattice points per axis (hydro_box, sedov) or particles (evrard, plummer) when --n is not given
+DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000, "plummer": 100000}
+#: cases whose --n counts lattice points per axis
+LATTICE = ("hydro_box", "sedov")
 
 
 def snapshot_bench(n_side: int, comm, json_path: str | None) -> dict:
@@ -77,6 +84,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               sets: list[str] | None = None) -> dict:
     from parsph.engine import Simulation
     from parsph.errors import SceneError
+    from parsph.io.diagnostics import conserved
     from parsph.scene import load_scene
 
     if case == "snapshot":
@@ -97,12 +105,14 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         sim.timers = type(sim.timers)()
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
+        e0 = conserved(sim)
         dom.barrier()
         t1 = time.perf_counter()
         for _ in range(steps):
             sim.step()
         dom.barrier()
         wall = time.perf_counter() - t1
+        e1 = conserved(sim)
         sim.output.close()
     nranks = dom.size
     n_total = dom.n_total()
@@ -124,6 +134,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         "ghosts_per_rank": per_rank[:, 2].tolist(),
         "imported_nodes_per_rank": per_rank[:, 3].tolist(),
         "cost_imbalance": float(per_rank[:, 4].max() / per_rank[:, 4].mean()),
+        "energy_error": _energy_error(e0, e1, scene.gravity is not None),
     }
     if scene.gravity is not None:
         result["theta"] = scene.gravity.theta
@@ -133,6 +144,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               f"{steps} steps")
         print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
               f"first step incl. compile {compile_s:.1f} s")
+        print(f"  energy error over the timed steps {result['energy_error']:.2e} "
+              f"(|Delta E| / |E|)")
         if "rms_force_error" in result:
             print(f"  rms force error {result['rms_force_error']:.2e} at theta = "
                   f"{result['theta']} (1000 particles against direct summation)")
@@ -143,6 +156,54 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
                   f"{per_rank[:, 0].max() / 1e6:.3f}), {per_rank[:, 2].mean():.0f} ghosts, "
                   f"{per_rank[:, 3].mean():.0f} imported nodes; cost imbalance "
                   f"{result['cost_imbalance']:.3f}")
+        if json_path:
+            with open(json_path, "w") as f:
+                json.dump(result, f, indent=2)
+    return result
+
+
+def _energy_error(e0: dict, e1: dict, gravity: bool) -> float:
+    """|E_1 - E_0| / |E_0| of the total energy (the time-integrated potential with
+    gravity, as the run diagnostics use; kinetic + thermal otherwise)."""
+    key = "E_tot_int" if gravity else "E_tot"
+    return abs(e1[key] - e0[key]) / max(abs(e0[key]), 1e-300)
+
+
+def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, comm,
+               sets: list[str] | None = None) -> dict:
+    """Cost per step against particle number on one rank, with the fits
+    t = a N^p and t = b N log2 N (expected: p ~ 1 for hydro, N log N for gravity)."""
+    rows = []
+    for n_particles in sizes:
+        n = round(n_particles ** (1.0 / 3.0)) if case in LATTICE else n_particles
+        if comm.Get_rank() == 0:
+            print(f"cost against N, bench {case}: {n_particles:,} particles ...", flush=True)
+        r = run_bench(case, n, steps, None, comm, sets)
+        rows.append({"particles": r["particles"], "seconds_per_step": r["seconds_per_step"],
+                     "updates_per_second": r["updates_per_second"],
+                     "phases_seconds_per_step": r["phases_seconds_per_step"]})
+    N = np.array([r["particles"] for r in rows], float)
+    t = np.array([r["seconds_per_step"] for r in rows])
+    p, loga = np.polyfit(np.log(N), np.log(t), 1)
+    nlogn = N * np.log2(N)
+    b = float(np.sum(nlogn * t) / np.sum(nlogn * nlogn))  # least squares through 0
+    lin = float(np.sum(N * t) / np.sum(N * N))
+    spread = lambda model: float(np.max(np.abs(model / t - 1.0)))  # noqa: E731
+    result = {"case": case, "steps": steps, "rows": rows,
+              "power_law": {"a": float(np.exp(loga)), "p": float(p),
+                            "max_rel_dev": spread(np.exp(loga) * N ** p)},
+              "n_log_n": {"b": b, "max_rel_dev": spread(b * nlogn)},
+              "linear": {"c": lin, "max_rel_dev": spread(lin * N)}}
+    if comm.Get_rank() == 0:
+        print(f"{'particles':>12}{'s/step':>10}{'updates/s':>12}{'us/particle':>13}")
+        for r in rows:
+            print(f"{r['particles']:>12,}{r['seconds_per_step']:>10.3f}"
+                  f"{r['updates_per_second']:>12,.0f}"
+                  f"{r['seconds_per_step'] / r['particles'] * 1e6:>13.2f}")
+        print(f"fit t = a N^p: p = {p:.3f} (worst point off by "
+              f"{result['power_law']['max_rel_dev']:.1%}); t = c N: worst "
+              f"{result['linear']['max_rel_dev']:.1%}; t = b N log2 N: worst "
+              f"{result['n_log_n']['max_rel_dev']:.1%}")
         if json_path:
             with open(json_path, "w") as f:
                 json.dump(result, f, indent=2)

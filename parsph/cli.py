@@ -35,10 +35,14 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="time the standard benchmark cases")
     p.add_argument("case", nargs="?", default="hydro_box",
                    help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000), "
-                        "snapshot (writer throughput, 100^3)")
+                        "plummer (100,000, gravity only), snapshot (writer throughput, 100^3)")
     p.add_argument("--steps", type=int, default=5, help="timed steps (after one warm-up step)")
     p.add_argument("--n", type=int, default=None,
-                   help="lattice points per axis (hydro_box, sedov) or particles (evrard)")
+                   help="lattice points per axis (hydro_box, sedov) or particles (evrard, "
+                        "plummer)")
+    p.add_argument("--sizes", default=None, metavar="LIST",
+                   help="cost against N: comma list of particle numbers (e.g. "
+                        "1e4,1e5,1e6), one rank each, with power-law and N log N fits")
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                    help="override a key of the benchmark scene (e.g. gravity.theta=0.7)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this file")
@@ -162,8 +166,12 @@ def _dispatch(args, comm) -> int:
         run_study(args.problems, args.knobs, mode, args.n, args.ranks, args.out, comm)
         return 0
     if args.command == "bench":
-        from parsph.bench import run_bench, scaling_bench
+        from parsph.bench import run_bench, scaling_bench, size_bench
 
+        if args.sizes:
+            sizes = [int(float(x)) for x in args.sizes.split(",") if x.strip()]
+            size_bench(args.case, sizes, args.steps, args.json, comm, args.set)
+            return 0
         if args.scaling:
             scaling_bench(args.case, n=args.n, steps=args.steps, json_path=args.json,
                           sets=args.set)

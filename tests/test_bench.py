@@ -1,0 +1,37 @@
+"""The benchmark machinery (not its speed): cases run, report their accuracy,
+and the cost-against-N fit recovers a known law."""
+import json
+
+import numpy as np
+from mpi4py import MPI
+
+from parsph import bench
+
+
+def test_bench_reports_accuracy_beside_speed(tmp_path):
+    out = tmp_path / "plummer.json"
+    r = bench.run_bench("plummer", 2000, 2, str(out), MPI.COMM_SELF)
+    assert r["particles"] == 2000 and r["updates_per_second"] > 0
+    assert r["rms_force_error"] < 1e-2  # theta 0.5 with quadrupoles
+    assert 0.0 <= r["energy_error"] < 1e-4  # two steps of a virialised sphere
+    assert json.loads(out.read_text())["case"] == "plummer"
+    h = bench.run_bench("hydro_box", 10, 2, None, MPI.COMM_SELF)
+    assert h["particles"] == 1000 and "rms_force_error" not in h
+    assert h["energy_error"] < 1e-4  # kinetic + thermal: SPH conserves it to dt^2
+
+
+def test_size_fit_recovers_a_power_law(monkeypatch):
+    """With run_bench replaced by t = 3e-6 N^1.2, the fit returns p = 1.2 exactly."""
+    def fake(case, n, steps, json_path, comm, sets=None):
+        particles = n ** 3 if case in bench.LATTICE else n
+        t = 3e-6 * particles ** 1.2
+        return {"particles": particles, "seconds_per_step": t, "updates_per_second":
+                particles / t, "phases_seconds_per_step": {}}
+
+    monkeypatch.setattr(bench, "run_bench", fake)
+    r = bench.size_bench("plummer", [10000, 100000, 1000000], 1, None, MPI.COMM_SELF)
+    assert abs(r["power_law"]["p"] - 1.2) < 1e-9 and r["power_law"]["max_rel_dev"] < 1e-9
+    assert r["linear"]["max_rel_dev"] > 0.3  # a linear law does not fit N^1.2
+    r = bench.size_bench("hydro_box", [8000, 64000], 1, None, MPI.COMM_SELF)
+    assert [row["particles"] for row in r["rows"]] == [8000, 64000]  # 20^3 and 40^3
+    assert np.isfinite(r["n_log_n"]["b"])
