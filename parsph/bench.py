@@ -105,6 +105,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         sim.timers = type(sim.timers)()
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
+        gath0 = dom.bytes_gathered
         e0 = conserved(sim)
         dom.barrier()
         t1 = time.perf_counter()
@@ -121,7 +122,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
                                        (dom.bytes_received - recv0) / steps,
                                        dom.exchange_totals.get("ghosts", 0) / steps,
                                        dom.exchange_totals.get("imported nodes", 0) / steps,
-                                       int(sim.store["cost"].sum())]))
+                                       int(sim.store["cost"].sum()),
+                                       (dom.bytes_gathered - gath0) / steps]))
     result = {
         "case": case, "particles": n_total, "ranks": nranks, "steps": steps,
         "n_neigh": scene.n_neigh, "seconds_per_step": wall / steps,
@@ -131,6 +133,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         "machine": platform.processor() or platform.machine(),
         "bytes_sent_per_rank_per_step": per_rank[:, 0].tolist(),
         "bytes_received_per_rank_per_step": per_rank[:, 1].tolist(),
+        "bytes_gathered_per_rank_per_step": per_rank[:, 5].tolist(),
         "ghosts_per_rank": per_rank[:, 2].tolist(),
         "imported_nodes_per_rank": per_rank[:, 3].tolist(),
         "cost_imbalance": float(per_rank[:, 4].max() / per_rank[:, 4].mean()),
@@ -210,13 +213,9 @@ def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, c
     return result
 
 
-def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
-                  sets: list[str] | None = None, volume_ranks=(2, 4, 8)) -> dict:
-    """Strong scaling of ``case`` on this machine, run from one process that
-    starts the others: one rank; two independent one-rank processes at once
-    (the machine's own two-process ceiling: shared caches, memory bandwidth and
-    clocks); ``mpirun -n 2``; and the communication volume per rank and step at
-    each of ``volume_ranks`` (oversubscribed ranks count bytes correctly)."""
+def _launcher(case: str, n: int | None, steps: int, sets: list[str] | None, tmp: str):
+    """(launch(tag, ranks, n=None), finish(*runs)): start ``parsph bench`` processes
+    (``mpirun --oversubscribe`` past one rank) writing JSON into ``tmp``, and collect them."""
     import os
     import shutil
     import subprocess
@@ -224,27 +223,113 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
 
     mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    base = [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
-    base += (["--n", str(n)] if n else []) + [a for kv in (sets or []) for a in ("--set", kv)]
+    extra = [a for kv in (sets or []) for a in ("--set", kv)]
 
+    def launch(tag: str, ranks: int, n_case: int | None = None):
+        out = os.path.join(tmp, f"{tag}.json")
+        size = n_case or n
+        cmd = ([mpirun, "--oversubscribe", "-n", str(ranks)] if ranks > 1 else [])
+        cmd += [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
+        cmd += (["--n", str(size)] if size else []) + extra + ["--json", out]
+        return out, subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE, text=True)
+
+    def finish(*runs) -> list[dict]:
+        got = []
+        for out, proc in runs:
+            _, err = proc.communicate()
+            if proc.returncode != 0:
+                raise RuntimeError(f"bench process failed:\n{err[-2000:]}")
+            with open(out) as f:
+                got.append(json.load(f))
+        return got
+
+    return launch, finish
+
+
+#: the projection grid of :func:`volume_bench`
+PROJECT_RANKS = (64, 256, 1024)
+PROJECT_PARTICLES = (10**7, 10**8, 10**9)
+#: assumed interconnect for the projected communication time (InfiniBand EDR-class)
+LINK_BYTES_PER_S = 10e9
+
+
+def volume_bench(case: str, n: int | None, ranks: list[int], steps: int, json_path: str | None,
+                 sets: list[str] | None = None) -> dict:
+    """Communication volume per rank and step at each rank count (oversubscribed
+    ranks count bytes correctly, their speed means nothing), split into the
+    point-to-point exchanges (ghosts, imported subtrees, migration), which scale
+    with a domain's surface, and the allgathers, which every rank receives whole.
+    Fits p2p = a (N/P)^q and gathered = c1 N (P-1)/P + c2 (P-1), and projects both
+    to P = 64..1024 ranks and N = 10^7..10^9 particles."""
     with tempfile.TemporaryDirectory() as tmp:
-        def launch(tag: str, ranks: int):
-            out = os.path.join(tmp, f"{tag}.json")
-            cmd = ([mpirun, "--oversubscribe", "-n", str(ranks)] if ranks > 1 else []) + base
-            return out, subprocess.Popen(cmd + ["--json", out], env=env,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                         text=True)
+        launch, finish = _launcher(case, n, steps, sets, tmp)
+        print(f"volume of bench {case}: one rank (the compute time) ...", flush=True)
+        one, = finish(launch("one", 1))
+        runs = {}
+        for p in ranks:
+            print(f"  communication volume at -n {p} ...", flush=True)
+            runs[p], = finish(launch(f"vol{p}", p))
+    N = runs[ranks[0]]["particles"]
+    P = np.array(ranks, float)
+    recv = np.array([np.mean(runs[p]["bytes_received_per_rank_per_step"]) for p in ranks])
+    gath = np.array([np.mean(runs[p]["bytes_gathered_per_rank_per_step"]) for p in ranks])
+    p2p = recv - gath
+    q, loga = np.polyfit(np.log(N / P), np.log(p2p), 1)
+    basis = np.column_stack([N * (P - 1) / P, P - 1])
+    (c1, c2), *_ = np.linalg.lstsq(basis, gath, rcond=None)
+    us_per_particle = 1e6 * one["seconds_per_step"] / N
+    rows = []
+    for n_proj in PROJECT_PARTICLES:
+        for p_proj in PROJECT_RANKS:
+            pp = float(np.exp(loga) * (n_proj / p_proj) ** q)
+            gg = float(c1 * n_proj * (p_proj - 1) / p_proj + c2 * (p_proj - 1))
+            compute = n_proj / p_proj * us_per_particle * 1e-6
+            rows.append({"particles": n_proj, "ranks": p_proj, "p2p_MB": pp / 1e6,
+                         "gathered_MB": gg / 1e6,
+                         "comm_seconds": (pp + gg) / LINK_BYTES_PER_S,
+                         "compute_seconds": compute})
+    result = {"case": case, "particles": N, "steps": steps,
+              "measured": {int(p): {"received_MB": float(r) / 1e6, "p2p_MB": float(a) / 1e6,
+                                    "gathered_MB": float(g) / 1e6,
+                                    "ghosts": float(np.mean(runs[p]["ghosts_per_rank"])),
+                                    "imported_nodes": float(np.mean(
+                                        runs[p]["imported_nodes_per_rank"])),
+                                    "cost_imbalance": runs[p]["cost_imbalance"]}
+                           for p, r, a, g in zip(ranks, recv, p2p, gath)},
+              "fit": {"p2p_a": float(np.exp(loga)), "p2p_q": float(q), "gathered_c1": float(c1),
+                      "gathered_c2": float(c2)},
+              "compute_us_per_particle_one_rank": us_per_particle,
+              "link_bytes_per_s": LINK_BYTES_PER_S, "projection": rows}
+    print(f"bench {case} {N:,} particles: received per rank and step")
+    print(f"{'ranks':<7}{'p2p MB':>9}{'allgather MB':>14}{'ghosts':>9}{'imp. nodes':>12}"
+          f"{'imbalance':>11}")
+    for p, m in result["measured"].items():
+        print(f"{p:<7}{m['p2p_MB']:>9.3f}{m['gathered_MB']:>14.4f}{m['ghosts']:>9.0f}"
+              f"{m['imported_nodes']:>12.0f}{m['cost_imbalance']:>11.3f}")
+    print(f"fit: p2p = {np.exp(loga):.3g} (N/P)^{q:.3f} bytes; allgather = {c1:.3g} N (P-1)/P "
+          f"+ {c2:.3g} (P-1) bytes")
+    print(f"projection (link {LINK_BYTES_PER_S / 1e9:.0f} GB/s, compute "
+          f"{us_per_particle:.2f} us per particle update as measured on one core):")
+    print(f"{'N':>8}{'P':>6}{'p2p MB':>9}{'allgather MB':>14}{'comm s':>9}{'compute s':>11}")
+    for r in rows:
+        print(f"{r['particles']:>8.0e}{r['ranks']:>6}{r['p2p_MB']:>9.1f}{r['gathered_MB']:>14.1f}"
+              f"{r['comm_seconds']:>9.3f}{r['compute_seconds']:>11.2f}")
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump(result, f, indent=2)
+    return result
 
-        def finish(*runs) -> list[dict]:
-            got = []
-            for out, proc in runs:
-                _, err = proc.communicate()
-                if proc.returncode != 0:
-                    raise RuntimeError(f"bench process failed:\n{err[-2000:]}")
-                with open(out) as f:
-                    got.append(json.load(f))
-            return got
 
+def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
+                  sets: list[str] | None = None, volume_ranks=(2, 4, 8)) -> dict:
+    """Strong scaling of ``case`` on this machine, run from one process that
+    starts the others: one rank; two independent one-rank processes at once
+    (the machine's own two-process ceiling: shared caches, memory bandwidth and
+    clocks); ``mpirun -n 2``; and the communication volume per rank and step at
+    each of ``volume_ranks`` (oversubscribed ranks count bytes correctly)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        launch, finish = _launcher(case, n, steps, sets, tmp)
         print(f"scaling of bench {case}: one rank ...", flush=True)
         one, = finish(launch("one", 1))
         print("  two independent one-rank processes at once (the ceiling) ...", flush=True)

@@ -46,6 +46,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                    help="override a key of the benchmark scene (e.g. gravity.theta=0.7)")
     p.add_argument("--json", default=None, help="also write the result as JSON to this file")
+    p.add_argument("--volume", default=None, metavar="LIST",
+                   help="communication volume per rank at these rank counts (e.g. 2,4,8,16; "
+                        "oversubscribed), fitted and projected to 64-1024 ranks and "
+                        "10^7-10^9 particles")
     p.add_argument("--scaling", action="store_true",
                    help="strong scaling from one process: 1 rank, two independent 1-rank runs "
                         "(this machine's ceiling), mpirun -n 2, and the communication volume "
@@ -166,11 +170,15 @@ def _dispatch(args, comm) -> int:
         run_study(args.problems, args.knobs, mode, args.n, args.ranks, args.out, comm)
         return 0
     if args.command == "bench":
-        from parsph.bench import run_bench, scaling_bench, size_bench
+        from parsph.bench import run_bench, scaling_bench, size_bench, volume_bench
 
         if args.sizes:
             sizes = [int(float(x)) for x in args.sizes.split(",") if x.strip()]
             size_bench(args.case, sizes, args.steps, args.json, comm, args.set)
+            return 0
+        if args.volume:
+            volume_bench(args.case, args.n, [int(x) for x in args.volume.split(",")],
+                         args.steps, args.json, args.set)
             return 0
         if args.scaling:
             scaling_bench(args.case, n=args.n, steps=args.steps, json_path=args.json,

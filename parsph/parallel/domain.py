@@ -28,6 +28,7 @@ class Domain:
         self.n_own = 0
         self.bytes_sent = 0
         self.bytes_received = 0
+        self.bytes_gathered = 0  # of bytes_received: by allgathers (every rank gets all)
         self.exchange_counts: dict[str, int] = {}  # ghosts, imported nodes, ... of the last step
         self.exchange_totals: dict[str, int] = {}  # their sums over the steps
 
@@ -106,6 +107,7 @@ class Domain:
                              [out, counts * per, displs * per, MPI._typedict[arr.dtype.char]])
         self.bytes_sent += arr.nbytes * (self.size - 1)
         self.bytes_received += out.nbytes - arr.nbytes
+        self.bytes_gathered += out.nbytes - arr.nbytes
         return out
 
     def alltoall_counts(self, send_counts: np.ndarray) -> np.ndarray:
