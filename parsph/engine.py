@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from parsph.effects import STAGE_ORDER, assemble
-from parsph.errors import RunError
+from parsph.errors import RunError, SceneError
 from parsph.ics import GENERATORS
 from parsph.integrate import make_integrator
 from parsph.integrate.timestep import cooling_dt, force_dt
@@ -35,6 +35,16 @@ STAGE_TIMER = {"smoothing": "smoothing", "neighbours": "neighbours", "density": 
                "external": "force"}
 
 
+def _start_threads(n: int) -> None:
+    """numba's thread pool for [run] threads = n (at most the machine's cores)."""
+    import numba
+
+    if n > numba.config.NUMBA_NUM_THREADS:
+        raise SceneError(f"run.threads = {n}, but numba has {numba.config.NUMBA_NUM_THREADS} "
+                         "threads here (set NUMBA_NUM_THREADS or use fewer)")
+    numba.set_num_threads(n)
+
+
 @dataclass
 class ForceContext:
     """What one force evaluation's stages share."""
@@ -45,6 +55,7 @@ class ForceContext:
     lo: int = 0  # the own rows of ``store`` are lo..hi-1
     hi: int = 0
     distributed: bool = False  # more than one rank: ghosts and imported tree nodes
+    threads: int = 1  # numba threads of this rank ([run] threads)
     targets: np.ndarray = None
     tree: object = None  # the tree over the rows of ``store``
     forest: object = None  # the serial tree's subtrees below this rank's top leaves
@@ -121,7 +132,9 @@ class Simulation:
             store if store is not None else self._initial_store())
         self.domain.n_own = self.store.n
         self.ctx = ForceContext(self.store, self.domain, self.period, hi=self.store.n,
-                                distributed=self.domain.size > 1)
+                                distributed=self.domain.size > 1, threads=scene.run.threads)
+        if scene.run.threads > 1:
+            _start_threads(scene.run.threads)
         self.ctx.enter_halo = self._enter_halo
         self.ctx.essential_tree = self._essential_tree
         self.ctx.gather_all = self._gather_all

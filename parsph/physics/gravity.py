@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.tree.octree import boxes_dist2, box_dist2
@@ -338,13 +338,41 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, b
     particle of the group meets the criterion at least as strictly as it would
     alone. The walk yields an interaction list (accepted nodes, then particles
     of opened leaves, in walk order) that each particle of the group sums."""
+    return _walk_range(0, groups.shape[0], pos, mass, hg, groups, start, end, nxt, leaf, pruned,
+                       box_lo, box_hi, hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion,
+                       alpha, aold, quadrupole, soft, eps, G, acc, phi, inter)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo,
+                          box_hi, hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha,
+                          aold, quadrupole, soft, eps, G, acc, phi, inter):
+    """:func:`tree_gravity` with the groups cut into ``chunks`` consecutive runs
+    that numba threads walk at once: a group writes only its own particles and
+    sums exactly as in the serial walk, so every thread count gives the same bits."""
+    ng = groups.shape[0]
+    missing = np.zeros(chunks, np.int64)
+    for c in prange(chunks):
+        missing[c] = _walk_range(c * ng // chunks, (c + 1) * ng // chunks, pos, mass, hg, groups,
+                                 start, end, nxt, leaf, pruned, box_lo, box_hi, hbox_lo, hbox_hi,
+                                 hgmax, M, com, Q, size, theta, criterion, alpha, aold,
+                                 quadrupole, soft, eps, G, acc, phi, inter)
+    return missing.sum()
+
+
+@njit(cache=True, error_model="numpy")
+def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, box_hi,
+                hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha, aold, quadrupole,
+                soft, eps, G, acc, phi, inter):
+    """The walks and sums of groups g0..g1-1 (see :func:`tree_gravity`), with
+    their own scratch arrays."""
     nn = start.size
     th2 = theta * theta
     zero = np.zeros(3)
     nodes = np.empty(nn, np.int64)
     parts = np.empty(pos.shape[0], np.int64)
     biggest = 1
-    for g in range(groups.shape[0]):  # a leaf of coincident particles can exceed GROUP_SIZE
+    for g in range(g0, g1):  # a leaf of coincident particles can exceed GROUP_SIZE
         biggest = max(biggest, groups[g, 1] - groups[g, 0])
     # coordinates and accumulators of one group, as separate arrays (see _sum_group)
     x, y, z, hh = np.empty(biggest), np.empty(biggest), np.empty(biggest), np.empty(biggest)
@@ -352,7 +380,7 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, b
     glo = np.empty((1, 3))
     ghi = np.empty((1, 3))
     missing = 0
-    for g in range(groups.shape[0]):
+    for g in range(g0, g1):
         a, b = groups[g, 0], groups[g, 1]
         amin = np.inf
         hgroup = 0.0
@@ -494,10 +522,13 @@ class SelfGravity(Effect):
         acc = np.zeros((t.pos.shape[0], 3))
         pot = np.zeros(t.pos.shape[0])
         cnt = np.zeros(t.pos.shape[0], np.int64)
-        missing = tree_gravity(t.pos, t.mass, t.hg, t.groups, t.start, t.end, t.next, t.leaf,
-                               t.pruned, t.box_lo, t.box_hi, t.hbox_lo, t.hbox_hi, t.hgmax, t.M,
-                               t.com, t.Q, t.size, theta, crit, p.alpha, aold, p.quadrupole,
-                               self.soft, p.epsilon, p.G, acc, pot, cnt)
+        args = (t.pos, t.mass, t.hg, t.groups, t.start, t.end, t.next, t.leaf, t.pruned,
+                t.box_lo, t.box_hi, t.hbox_lo, t.hbox_hi, t.hgmax, t.M, t.com, t.Q, t.size, theta,
+                crit, p.alpha, aold, p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt)
+        if ctx.threads > 1:  # several runs of groups per thread: walks differ in cost
+            missing = tree_gravity_threaded(8 * ctx.threads, *args)
+        else:
+            missing = tree_gravity(*args)
         if missing:
             raise AssertionError(f"{missing} gravity walks needed tree nodes that were not "
                                  "imported (essential-tree invariant broken)")
