@@ -3,7 +3,11 @@
 hydro_box: 3D periodic box, 40^3 = 64,000 particles (perturbed lattice with
 small random velocities), N_N = 50, M4 kernel, Monaghan-Gingold viscosity, all
 particles active, one step = h + neighbours + density + force + KDK.
-Compilation is excluded (one untimed warm-up step) and reported separately.
+sedov: the 3D blast on 32^3; evrard: 51,000-particle collapse with gravity and
+hydro; plummer: 100,000-particle Plummer sphere, gravity only (kernel softening).
+Compilation is excluded (one untimed warm-up step) and reported separately;
+the accuracy of the run is reported beside the speed (the relative change of
+the total energy over the timed steps, and for gravity the rms force error).
 """
 from __future__ import annotations
 
@@ -20,9 +24,12 @@ CASES = {
     "hydro_box": ("box", []),
     "sedov": ("sedov", []),
     "evrard": ("evrard", ["run.t_end=1e9"]),
+    "plummer": ("plummer", []),
 }
-#: lattice points per axis (hydro_box, sedov) or particles (evrard) when --n is not given
-DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000}
+#: lattice points per axis (hydro_box, sedov) or particles (evrard, plummer) when --n is not given
+DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000, "plummer": 100000}
+#: cases whose --n counts lattice points per axis
+LATTICE = ("hydro_box", "sedov")
 
 
 def snapshot_bench(n_side: int, comm, json_path: str | None) -> dict:
@@ -77,6 +84,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               sets: list[str] | None = None) -> dict:
     from parsph.engine import Simulation
     from parsph.errors import SceneError
+    from parsph.io.diagnostics import conserved
     from parsph.scene import load_scene
 
     if case == "snapshot":
@@ -97,12 +105,15 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         sim.timers = type(sim.timers)()
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
+        gath0 = dom.bytes_gathered
+        e0 = conserved(sim)
         dom.barrier()
         t1 = time.perf_counter()
         for _ in range(steps):
             sim.step()
         dom.barrier()
         wall = time.perf_counter() - t1
+        e1 = conserved(sim)
         sim.output.close()
     nranks = dom.size
     n_total = dom.n_total()
@@ -111,7 +122,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
                                        (dom.bytes_received - recv0) / steps,
                                        dom.exchange_totals.get("ghosts", 0) / steps,
                                        dom.exchange_totals.get("imported nodes", 0) / steps,
-                                       int(sim.store["cost"].sum())]))
+                                       int(sim.store["cost"].sum()),
+                                       (dom.bytes_gathered - gath0) / steps]))
     result = {
         "case": case, "particles": n_total, "ranks": nranks, "steps": steps,
         "n_neigh": scene.n_neigh, "seconds_per_step": wall / steps,
@@ -121,9 +133,11 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         "machine": platform.processor() or platform.machine(),
         "bytes_sent_per_rank_per_step": per_rank[:, 0].tolist(),
         "bytes_received_per_rank_per_step": per_rank[:, 1].tolist(),
+        "bytes_gathered_per_rank_per_step": per_rank[:, 5].tolist(),
         "ghosts_per_rank": per_rank[:, 2].tolist(),
         "imported_nodes_per_rank": per_rank[:, 3].tolist(),
         "cost_imbalance": float(per_rank[:, 4].max() / per_rank[:, 4].mean()),
+        "energy_error": _energy_error(e0, e1, scene.gravity is not None),
     }
     if scene.gravity is not None:
         result["theta"] = scene.gravity.theta
@@ -133,6 +147,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               f"{steps} steps")
         print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
               f"first step incl. compile {compile_s:.1f} s")
+        print(f"  energy error over the timed steps {result['energy_error']:.2e} "
+              f"(|Delta E| / |E|)")
         if "rms_force_error" in result:
             print(f"  rms force error {result['rms_force_error']:.2e} at theta = "
                   f"{result['theta']} (1000 particles against direct summation)")
@@ -149,13 +165,57 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
     return result
 
 
-def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
-                  sets: list[str] | None = None, volume_ranks=(2, 4, 8)) -> dict:
-    """Strong scaling of ``case`` on this machine, run from one process that
-    starts the others: one rank; two independent one-rank processes at once
-    (the machine's own two-process ceiling: shared caches, memory bandwidth and
-    clocks); ``mpirun -n 2``; and the communication volume per rank and step at
-    each of ``volume_ranks`` (oversubscribed ranks count bytes correctly)."""
+def _energy_error(e0: dict, e1: dict, gravity: bool) -> float:
+    """|E_1 - E_0| / |E_0| of the total energy (the time-integrated potential with
+    gravity, as the run diagnostics use; kinetic + thermal otherwise)."""
+    key = "E_tot_int" if gravity else "E_tot"
+    return abs(e1[key] - e0[key]) / max(abs(e0[key]), 1e-300)
+
+
+def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, comm,
+               sets: list[str] | None = None) -> dict:
+    """Cost per step against particle number on one rank, with the fits
+    t = a N^p and t = b N log2 N (expected: p ~ 1 for hydro, N log N for gravity)."""
+    rows = []
+    for n_particles in sizes:
+        n = round(n_particles ** (1.0 / 3.0)) if case in LATTICE else n_particles
+        if comm.Get_rank() == 0:
+            print(f"cost against N, bench {case}: {n_particles:,} particles ...", flush=True)
+        r = run_bench(case, n, steps, None, comm, sets)
+        rows.append({"particles": r["particles"], "seconds_per_step": r["seconds_per_step"],
+                     "updates_per_second": r["updates_per_second"],
+                     "phases_seconds_per_step": r["phases_seconds_per_step"]})
+    N = np.array([r["particles"] for r in rows], float)
+    t = np.array([r["seconds_per_step"] for r in rows])
+    p, loga = np.polyfit(np.log(N), np.log(t), 1)
+    nlogn = N * np.log2(N)
+    b = float(np.sum(nlogn * t) / np.sum(nlogn * nlogn))  # least squares through 0
+    lin = float(np.sum(N * t) / np.sum(N * N))
+    spread = lambda model: float(np.max(np.abs(model / t - 1.0)))  # noqa: E731
+    result = {"case": case, "steps": steps, "rows": rows,
+              "power_law": {"a": float(np.exp(loga)), "p": float(p),
+                            "max_rel_dev": spread(np.exp(loga) * N ** p)},
+              "n_log_n": {"b": b, "max_rel_dev": spread(b * nlogn)},
+              "linear": {"c": lin, "max_rel_dev": spread(lin * N)}}
+    if comm.Get_rank() == 0:
+        print(f"{'particles':>12}{'s/step':>10}{'updates/s':>12}{'us/particle':>13}")
+        for r in rows:
+            print(f"{r['particles']:>12,}{r['seconds_per_step']:>10.3f}"
+                  f"{r['updates_per_second']:>12,.0f}"
+                  f"{r['seconds_per_step'] / r['particles'] * 1e6:>13.2f}")
+        print(f"fit t = a N^p: p = {p:.3f} (worst point off by "
+              f"{result['power_law']['max_rel_dev']:.1%}); t = c N: worst "
+              f"{result['linear']['max_rel_dev']:.1%}; t = b N log2 N: worst "
+              f"{result['n_log_n']['max_rel_dev']:.1%}")
+        if json_path:
+            with open(json_path, "w") as f:
+                json.dump(result, f, indent=2)
+    return result
+
+
+def _launcher(case: str, n: int | None, steps: int, sets: list[str] | None, tmp: str):
+    """(launch(tag, ranks, n=None), finish(*runs)): start ``parsph bench`` processes
+    (``mpirun --oversubscribe`` past one rank) writing JSON into ``tmp``, and collect them."""
     import os
     import shutil
     import subprocess
@@ -163,27 +223,113 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
 
     mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    base = [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
-    base += (["--n", str(n)] if n else []) + [a for kv in (sets or []) for a in ("--set", kv)]
+    extra = [a for kv in (sets or []) for a in ("--set", kv)]
 
+    def launch(tag: str, ranks: int, n_case: int | None = None):
+        out = os.path.join(tmp, f"{tag}.json")
+        size = n_case or n
+        cmd = ([mpirun, "--oversubscribe", "-n", str(ranks)] if ranks > 1 else [])
+        cmd += [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
+        cmd += (["--n", str(size)] if size else []) + extra + ["--json", out]
+        return out, subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE, text=True)
+
+    def finish(*runs) -> list[dict]:
+        got = []
+        for out, proc in runs:
+            _, err = proc.communicate()
+            if proc.returncode != 0:
+                raise RuntimeError(f"bench process failed:\n{err[-2000:]}")
+            with open(out) as f:
+                got.append(json.load(f))
+        return got
+
+    return launch, finish
+
+
+#: the projection grid of :func:`volume_bench`
+PROJECT_RANKS = (64, 256, 1024)
+PROJECT_PARTICLES = (10**7, 10**8, 10**9)
+#: assumed interconnect for the projected communication time (InfiniBand EDR-class)
+LINK_BYTES_PER_S = 10e9
+
+
+def volume_bench(case: str, n: int | None, ranks: list[int], steps: int, json_path: str | None,
+                 sets: list[str] | None = None) -> dict:
+    """Communication volume per rank and step at each rank count (oversubscribed
+    ranks count bytes correctly, their speed means nothing), split into the
+    point-to-point exchanges (ghosts, imported subtrees, migration), which scale
+    with a domain's surface, and the allgathers, which every rank receives whole.
+    Fits p2p = a (N/P)^q and gathered = c1 N (P-1)/P + c2 (P-1), and projects both
+    to P = 64..1024 ranks and N = 10^7..10^9 particles."""
     with tempfile.TemporaryDirectory() as tmp:
-        def launch(tag: str, ranks: int):
-            out = os.path.join(tmp, f"{tag}.json")
-            cmd = ([mpirun, "--oversubscribe", "-n", str(ranks)] if ranks > 1 else []) + base
-            return out, subprocess.Popen(cmd + ["--json", out], env=env,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                         text=True)
+        launch, finish = _launcher(case, n, steps, sets, tmp)
+        print(f"volume of bench {case}: one rank (the compute time) ...", flush=True)
+        one, = finish(launch("one", 1))
+        runs = {}
+        for p in ranks:
+            print(f"  communication volume at -n {p} ...", flush=True)
+            runs[p], = finish(launch(f"vol{p}", p))
+    N = runs[ranks[0]]["particles"]
+    P = np.array(ranks, float)
+    recv = np.array([np.mean(runs[p]["bytes_received_per_rank_per_step"]) for p in ranks])
+    gath = np.array([np.mean(runs[p]["bytes_gathered_per_rank_per_step"]) for p in ranks])
+    p2p = recv - gath
+    q, loga = np.polyfit(np.log(N / P), np.log(p2p), 1)
+    basis = np.column_stack([N * (P - 1) / P, P - 1])
+    (c1, c2), *_ = np.linalg.lstsq(basis, gath, rcond=None)
+    us_per_particle = 1e6 * one["seconds_per_step"] / N
+    rows = []
+    for n_proj in PROJECT_PARTICLES:
+        for p_proj in PROJECT_RANKS:
+            pp = float(np.exp(loga) * (n_proj / p_proj) ** q)
+            gg = float(c1 * n_proj * (p_proj - 1) / p_proj + c2 * (p_proj - 1))
+            compute = n_proj / p_proj * us_per_particle * 1e-6
+            rows.append({"particles": n_proj, "ranks": p_proj, "p2p_MB": pp / 1e6,
+                         "gathered_MB": gg / 1e6,
+                         "comm_seconds": (pp + gg) / LINK_BYTES_PER_S,
+                         "compute_seconds": compute})
+    result = {"case": case, "particles": N, "steps": steps,
+              "measured": {int(p): {"received_MB": float(r) / 1e6, "p2p_MB": float(a) / 1e6,
+                                    "gathered_MB": float(g) / 1e6,
+                                    "ghosts": float(np.mean(runs[p]["ghosts_per_rank"])),
+                                    "imported_nodes": float(np.mean(
+                                        runs[p]["imported_nodes_per_rank"])),
+                                    "cost_imbalance": runs[p]["cost_imbalance"]}
+                           for p, r, a, g in zip(ranks, recv, p2p, gath)},
+              "fit": {"p2p_a": float(np.exp(loga)), "p2p_q": float(q), "gathered_c1": float(c1),
+                      "gathered_c2": float(c2)},
+              "compute_us_per_particle_one_rank": us_per_particle,
+              "link_bytes_per_s": LINK_BYTES_PER_S, "projection": rows}
+    print(f"bench {case} {N:,} particles: received per rank and step")
+    print(f"{'ranks':<7}{'p2p MB':>9}{'allgather MB':>14}{'ghosts':>9}{'imp. nodes':>12}"
+          f"{'imbalance':>11}")
+    for p, m in result["measured"].items():
+        print(f"{p:<7}{m['p2p_MB']:>9.3f}{m['gathered_MB']:>14.4f}{m['ghosts']:>9.0f}"
+              f"{m['imported_nodes']:>12.0f}{m['cost_imbalance']:>11.3f}")
+    print(f"fit: p2p = {np.exp(loga):.3g} (N/P)^{q:.3f} bytes; allgather = {c1:.3g} N (P-1)/P "
+          f"+ {c2:.3g} (P-1) bytes")
+    print(f"projection (link {LINK_BYTES_PER_S / 1e9:.0f} GB/s, compute "
+          f"{us_per_particle:.2f} us per particle update as measured on one core):")
+    print(f"{'N':>8}{'P':>6}{'p2p MB':>9}{'allgather MB':>14}{'comm s':>9}{'compute s':>11}")
+    for r in rows:
+        print(f"{r['particles']:>8.0e}{r['ranks']:>6}{r['p2p_MB']:>9.1f}{r['gathered_MB']:>14.1f}"
+              f"{r['comm_seconds']:>9.3f}{r['compute_seconds']:>11.2f}")
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump(result, f, indent=2)
+    return result
 
-        def finish(*runs) -> list[dict]:
-            got = []
-            for out, proc in runs:
-                _, err = proc.communicate()
-                if proc.returncode != 0:
-                    raise RuntimeError(f"bench process failed:\n{err[-2000:]}")
-                with open(out) as f:
-                    got.append(json.load(f))
-            return got
 
+def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
+                  sets: list[str] | None = None, volume_ranks=(2, 4, 8)) -> dict:
+    """Strong scaling of ``case`` on this machine, run from one process that
+    starts the others: one rank; two independent one-rank processes at once
+    (the machine's own two-process ceiling: shared caches, memory bandwidth and
+    clocks); ``mpirun -n 2``; and the communication volume per rank and step at
+    each of ``volume_ranks`` (oversubscribed ranks count bytes correctly)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        launch, finish = _launcher(case, n, steps, sets, tmp)
         print(f"scaling of bench {case}: one rank ...", flush=True)
         one, = finish(launch("one", 1))
         print("  two independent one-rank processes at once (the ceiling) ...", flush=True)
