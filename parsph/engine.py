@@ -35,6 +35,10 @@ STAGE_TIMER = {"smoothing": "smoothing", "neighbours": "neighbours", "density": 
                "external": "force"}
 
 
+#: runs of work per numba thread in a threaded kernel
+THREAD_CHUNKS = 8
+
+
 def _start_threads(n: int) -> None:
     """numba's thread pool for [run] threads = n (at most the machine's cores)."""
     import numba
@@ -86,6 +90,14 @@ class ForceContext:
     @property
     def own(self) -> slice:
         return slice(self.lo, self.hi)
+
+    def run_kernel(self, serial, threaded, *args):
+        """serial(*args), or with [run] threads > 1 threaded(chunks, *args): the
+        same work cut into several runs per thread (walks differ in cost), the
+        same bits."""
+        if self.threads > 1:
+            return threaded(THREAD_CHUNKS * self.threads, *args)
+        return serial(*args)
 
     def grow_candidates(self) -> None:
         """Double the per-leaf candidate buffer of the group walks."""

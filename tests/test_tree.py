@@ -138,3 +138,35 @@ def test_too_few_particles():
     kth_neighbour_distance(pos, np.arange(4), 50, t.start, t.end, t.next, t.leaf, t.box_lo,
                            t.box_hi, np.zeros(3), d)
     assert np.all(np.isinf(d))
+
+
+@pytest.mark.parametrize("kind", ["random", "clustered"])
+def test_threaded_searches_equal_serial(kind):
+    """The threaded k-th distances and lists are the serial ones bit for bit, also when
+    a chunk's share of the list buffer overflows (too small on purpose: -1, grow, again)."""
+    from parsph.tree.search import group_kth_distance_threaded, group_neighbour_lists_threaded
+
+    pos, t = prepare(sets()[kind])
+    n = pos.shape[0]
+    h = np.random.default_rng(5).uniform(0.02, 0.08, n)
+    t.set_hmax(h)
+    args = (t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3))
+    off1 = np.empty(n + 1, np.int64)
+    idx1 = np.empty(n * n, np.int64)
+    m1 = group_neighbour_lists(pos, h, 0, n, 2.0, *args, off1, idx1, np.empty(n, np.int64))
+    off2 = np.empty(n + 1, np.int64)
+    idx2 = np.empty(m1 // 4, np.int64)  # far too small: the loop below must grow it
+    grown = 0
+    while (m2 := group_neighbour_lists_threaded(16, pos, h, 0, n, 2.0, *args, off2, idx2,
+                                                np.empty(n, np.int64))) == -1:
+        idx2 = np.empty(2 * idx2.size, np.int64)
+        grown += 1
+    assert grown >= 2 and m2 == m1
+    assert np.array_equal(off1, off2) and np.array_equal(idx1[:m1], idx2[:m2])
+    guess = 2.0 * h
+    d1, d2 = np.empty(n), np.empty(n)
+    kargs = (t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, np.zeros(3))
+    assert group_kth_distance(pos, 0, n, 20, guess, *kargs, d1, np.empty(n, np.int64)) == 0
+    assert group_kth_distance_threaded(16, pos, 0, n, 20, guess, *kargs, d2,
+                                       np.empty(n, np.int64)) == 0
+    assert np.array_equal(d1, d2)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.kernels import kernel_dw, kernel_w
@@ -70,10 +70,29 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
     ``vel`` None: density only (the velocity terms are compiled out). Otherwise
     divv, curlv (None or outputs) get div v and |curl v|, and gradv (None or an
     (n, 3, 3) output) the corrected gradient d v_a / d x_b."""
+    _density_sum_range(0, targets.size, targets, off, idx, pos, mass, h, period, dim, norm, kernel,
+                       vel, rho, divv, curlv, gradv)
+
+
+@njit(cache=True, parallel=True)
+def density_sum_threaded(chunks, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
+                         rho, divv, curlv, gradv):
+    """:func:`density_sum` over ``chunks`` runs of targets served by numba threads at
+    once: each target sums its own list and writes only its own rows (the same bits)."""
+    n = targets.size
+    for c in prange(chunks):
+        _density_sum_range(c * n // chunks, (c + 1) * n // chunks, targets, off, idx, pos, mass, h,
+                           period, dim, norm, kernel, vel, rho, divv, curlv, gradv)
+
+
+@njit(cache=True)
+def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho,
+                       divv, curlv, gradv):
+    """The loop of :func:`density_sum` over targets[t0:t1] (scratch arrays of its own)."""
     b = np.zeros((3, 3))
     m = np.zeros((3, 3))
     inv = np.zeros((3, 3))
-    for t in range(targets.size):
+    for t in range(t0, t1):
         i = targets[t]
         s = 0.0
         dv = 0.0
@@ -148,7 +167,7 @@ class SPHDensity(Effect):
         return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
-        from parsph.tree.search import group_neighbour_lists
+        from parsph.tree.search import group_neighbour_lists, group_neighbour_lists_threaded
 
         s, tree = ctx.store, ctx.tree
         h = s["h"]
@@ -160,9 +179,10 @@ class SPHDensity(Effect):
         if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
             ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
         while True:
-            m = group_neighbour_lists(s["pos"], h, lo, hi, self.support, tree.start, tree.end,
-                                      tree.next, tree.leaf, tree.box_lo, tree.box_hi, tree.hmax,
-                                      ctx.period, off, ctx.nbr_buffer, ctx.cand_buffer)
+            m = ctx.run_kernel(group_neighbour_lists, group_neighbour_lists_threaded, s["pos"], h,
+                               lo, hi, self.support, tree.start, tree.end, tree.next, tree.leaf,
+                               tree.box_lo, tree.box_hi, tree.hmax, ctx.period, off,
+                               ctx.nbr_buffer, ctx.cand_buffer)
             if m >= 0:
                 break
             if m == -1:
@@ -180,13 +200,9 @@ class SPHDensity(Effect):
         divv = s["divv"][own] if self.divcurl else None
         curlv = s["curlv"][own] if self.divcurl else None
         gradv = s["gradv"][own] if self.gradient else None
-        density_sum(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], s["mass"], s["h"],
-                    ctx.period, self.scene.domain.dim, self.norm, self.kernel, vel,
-                    s["rho"][own], divv, curlv, gradv)
-
-
-
-
+        ctx.run_kernel(density_sum, density_sum_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
+                       s["pos"], s["mass"], s["h"], ctx.period, self.scene.domain.dim, self.norm,
+                       self.kernel, vel, s["rho"][own], divv, curlv, gradv)
 
 
 def _check_support(scene, period, reach: float) -> None:

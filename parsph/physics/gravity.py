@@ -525,10 +525,7 @@ class SelfGravity(Effect):
         args = (t.pos, t.mass, t.hg, t.groups, t.start, t.end, t.next, t.leaf, t.pruned,
                 t.box_lo, t.box_hi, t.hbox_lo, t.hbox_hi, t.hgmax, t.M, t.com, t.Q, t.size, theta,
                 crit, p.alpha, aold, p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt)
-        if ctx.threads > 1:  # several runs of groups per thread: walks differ in cost
-            missing = tree_gravity_threaded(8 * ctx.threads, *args)
-        else:
-            missing = tree_gravity(*args)
+        missing = ctx.run_kernel(tree_gravity, tree_gravity_threaded, *args)
         if missing:
             raise AssertionError(f"{missing} gravity walks needed tree nodes that were not "
                                  "imported (essential-tree invariant broken)")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.kernels import kernel_dw
@@ -36,7 +36,28 @@ def hydro_force(targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, di
     gradv: None, or the velocity gradients (every row, ghosts too) with which mu_ij
     uses the limited midpoint reconstruction of v_ij (parsph.physics.viscosity)
     and its close-pair damping below r_ij / h_ij = eta_crit."""
-    for t in range(targets.size):
+    _hydro_force_range(0, targets.size, targets, off, idx, pos, vel, mass, h, rho, prho2, cs,
+                       period, dim, norm, kernel, visc, balsara, acc, du, mumax, cond, u, P, gradv,
+                       eta_crit)
+
+
+@njit(cache=True, parallel=True)
+def hydro_force_threaded(chunks, targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim,
+                         norm, kernel, visc, balsara, acc, du, mumax, cond, u, P, gradv, eta_crit):
+    """:func:`hydro_force` over ``chunks`` runs of targets served by numba threads at
+    once: each target sums its own list and writes only its own rows (the same bits)."""
+    n = targets.size
+    for c in prange(chunks):
+        _hydro_force_range(c * n // chunks, (c + 1) * n // chunks, targets, off, idx, pos, vel,
+                           mass, h, rho, prho2, cs, period, dim, norm, kernel, visc, balsara, acc,
+                           du, mumax, cond, u, P, gradv, eta_crit)
+
+
+@njit(cache=True)
+def _hydro_force_range(t0, t1, targets, off, idx, pos, vel, mass, h, rho, prho2, cs, period, dim,
+                       norm, kernel, visc, balsara, acc, du, mumax, cond, u, P, gradv, eta_crit):
+    """The loop of :func:`hydro_force` over targets[t0:t1]."""
+    for t in range(t0, t1):
         i = targets[t]
         ax = 0.0
         ay = 0.0
@@ -112,14 +133,14 @@ class PressureForce(Effect):
         s, own = ctx.store, ctx.own
         du = s["du"][own] if self.energy else None
         mumax = s["mumax"][own] if ctx.viscosity is not None else None
-        hydro_force(ctx.targets, ctx.nbr_off, ctx.nbr_idx, s["pos"], ctx.vel, s["mass"], s["h"],
-                    s["rho"], s["prho2"], s["cs"], ctx.period, self.scene.domain.dim, ctx.norm,
-                    ctx.kernel, ctx.viscosity, s[ctx.balsara] if ctx.balsara else None,
-                    s["acc"][own], du, mumax, ctx.conductivity,
-                    ctx.u if ctx.conductivity is not None else None,
-                    s["P"] if ctx.conductivity is not None else None,
-                    s[ctx.reconstruct[0]] if ctx.reconstruct else None,
-                    ctx.reconstruct[1] if ctx.reconstruct else 0.0)
+        ctx.run_kernel(hydro_force, hydro_force_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
+                       s["pos"], ctx.vel, s["mass"], s["h"], s["rho"], s["prho2"], s["cs"],
+                       ctx.period, self.scene.domain.dim, ctx.norm, ctx.kernel, ctx.viscosity,
+                       s[ctx.balsara] if ctx.balsara else None, s["acc"][own], du, mumax,
+                       ctx.conductivity, ctx.u if ctx.conductivity is not None else None,
+                       s["P"] if ctx.conductivity is not None else None,
+                       s[ctx.reconstruct[0]] if ctx.reconstruct else None,
+                       ctx.reconstruct[1] if ctx.reconstruct else 0.0)
 
     def timestep(self, ctx) -> float:
         """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""

@@ -14,7 +14,8 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
-from parsph.tree.search import count_within, group_kth_distance, kth_neighbour_distance
+from parsph.tree.search import (count_within, group_kth_distance, group_kth_distance_threaded,
+                                 kth_neighbour_distance)
 
 #: h is never below this fraction of the particle set's size (coincident particles): far
 #: below the Morton key resolution (2^-21 of it), so it never binds a resolved particle
@@ -33,9 +34,9 @@ def kth_distances(pos, lo, hi, kk, tree, period, guess: np.ndarray | None, ctx) 
         kth_neighbour_distance(pos, np.arange(lo, hi), kk, tree.start, tree.end, tree.next,
                                tree.leaf, tree.box_lo, tree.box_hi, period, d)
     else:
-        while group_kth_distance(pos, lo, hi, kk, guess, tree.start, tree.end, tree.next,
-                                 tree.leaf, tree.box_lo, tree.box_hi, period, d,
-                                 ctx.cand_buffer) < 0:
+        while ctx.run_kernel(group_kth_distance, group_kth_distance_threaded, pos, lo, hi, kk,
+                             guess, tree.start, tree.end, tree.next, tree.leaf, tree.box_lo,
+                             tree.box_hi, period, d, ctx.cand_buffer) < 0:
             ctx.grow_candidates()
     return d
 

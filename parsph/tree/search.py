@@ -7,7 +7,7 @@ lists, and every sum taken along them, come out in the canonical order.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from parsph.tree.octree import box_box_dist2, box_dist2, min_image, pair_dist2
 
@@ -278,14 +278,61 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
     for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
     candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
     ``cand`` is full (the caller grows that buffer and calls again)."""
-    half = 0.5 * support
-    cap = idx.size
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
+                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand)
+    if m >= 0:
+        off[hi - lo] = m
+    return m
+
+
+@njit(cache=True, parallel=True)
+def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, nxt, leaf, box_lo,
+                                   box_hi, hmax, period, off, idx, cand):
+    """:func:`group_neighbour_lists` with the groups cut into ``chunks`` runs that
+    numba threads serve at once, each into its own share of ``idx`` (in proportion
+    to its particles); the shares are then closed up in order, so the lists are
+    those of the serial call. Same returns (-1 also when one share is full)."""
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    ng = groups.size
+    n = max(hi - lo, 1)
+    first = np.empty(chunks + 1, np.int64)  # first target particle of each chunk
+    for c in range(chunks):
+        g0 = c * ng // chunks
+        first[c] = max(start[groups[g0]], lo) - lo if g0 < ng else hi - lo
+    first[chunks] = hi - lo
+    share = np.empty(chunks + 1, np.int64)
+    for c in range(chunks + 1):
+        share[c] = idx.size * first[c] // n
+    stop = np.empty(chunks, np.int64)
+    for c in prange(chunks):
+        stop[c] = _lists_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, h, lo,
+                                   hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
+                                   period, off, idx, share[c], share[c + 1], np.empty_like(cand))
+    for c in range(chunks):
+        if stop[c] < 0:
+            return stop[c]
+    m = 0
+    for c in range(chunks):  # close up: shares only move towards the front
+        shift = share[c] - m
+        for k in range(share[c], stop[c]):
+            idx[k - shift] = idx[k]
+        for i in range(first[c], first[c + 1]):
+            off[i] -= shift
+        m += stop[c] - share[c]
+    off[hi - lo] = m
+    return m
+
+
+@njit(cache=True)
+def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf, box_lo, box_hi,
+                     hmax, period, off, idx, m, cap, cand):
+    """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
+    where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
     cpos = np.empty((3, cand.size))
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
-    m = 0
-    for g in range(groups.size):
+    for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
@@ -307,7 +354,6 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
                 rr = half * (hi_ + ch[c])
                 idx[m] = cand[c]
                 m += 1 if d2[c] < rr * rr else 0
-    off[hi - lo] = m
     return m
 
 
@@ -319,18 +365,42 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
     a particle with fewer than k candidates inside its own guess falls back to
     the single-particle search. Returns -2 if ``cand`` is too small (k clamped
     by the caller as in :func:`kth_neighbour_distance`)."""
-    n = pos.shape[0]
-    kk = k
-    if kk > n - 1:
+    if k > pos.shape[0] - 1:
         out[:] = np.inf
         return 0
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    return _kth_of_groups(groups, 0, groups.size, pos, lo, hi, k, guess, start, end, nxt, leaf,
+                          box_lo, box_hi, period, out, cand)
+
+
+@njit(cache=True, parallel=True)
+def group_kth_distance_threaded(chunks, pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo,
+                                box_hi, period, out, cand):
+    """:func:`group_kth_distance` with the groups cut into ``chunks`` runs that numba
+    threads serve at once (each particle's answer is its own: the same bits)."""
+    if k > pos.shape[0] - 1:
+        out[:] = np.inf
+        return 0
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    ng = groups.size
+    status = np.empty(chunks, np.int64)
+    for c in prange(chunks):
+        status[c] = _kth_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, lo, hi,
+                                   k, guess, start, end, nxt, leaf, box_lo, box_hi, period, out,
+                                   np.empty_like(cand))
+    return status.min()
+
+
+@njit(cache=True)
+def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf, box_lo, box_hi,
+                   period, out, cand):
+    """The k-th distances of the targets in groups g0..g1-1; 0, or -2 if ``cand`` is full."""
     buf = np.empty(cand.size)
     cpos = np.empty((3, cand.size))
     d2 = np.empty(cand.size)
     one = np.empty(1, np.int64)
     res = np.empty(1)
-    for g in range(groups.size):
+    for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
@@ -357,7 +427,7 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
                 out[i - lo] = np.sqrt(select_kth(buf, m, kk - 1))
             else:
                 one[0] = i
-                kth_neighbour_distance_guess(pos, one, k, guess[i - lo:i - lo + 1], start, end,
+                kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start, end,
                                              nxt, leaf, box_lo, box_hi, period, res)
                 out[i - lo] = res[0]
     return 0
