@@ -71,3 +71,11 @@ def test_particle_far_outside(tmp_path):
     # the far particle's kernel reaches the ball (its h is huge) but with W = 0 beyond
     # q = 2, so the ball evolves as without it, up to the summation order
     assert np.allclose(sim.store["pos"][i[1:]], ref.store["pos"][j[1:]], rtol=0, atol=1e-10)
+
+
+def test_absurd_lattice_is_a_scene_error():
+    """initial.n counts points per axis: 64000 in 3D is a clear error, not a numpy crash."""
+    from parsph.errors import SceneError
+
+    with pytest.raises(SceneError, match="points per axis"):
+        Simulation(load_scene("box", ["initial.n=64000"]), comm=MPI.COMM_SELF, quiet=True)

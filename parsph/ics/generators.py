@@ -17,8 +17,17 @@ def internal_energy(scene, p: np.ndarray | float, rho: np.ndarray | float):
     return np.asarray(p / ((scene.eos.gamma - 1.0) * rho), dtype=float)
 
 
+#: the largest lattice a generator builds (~100 GB of particle data beyond it)
+MAX_LATTICE = 10**9
+
+
 def lattice(n_per_axis: tuple[int, int, int], lo, spacing) -> np.ndarray:
     """Cell-centred cubic lattice of n_x * n_y * n_z points (x fastest varying last)."""
+    total = int(np.prod([max(n, 1) for n in n_per_axis], dtype=object))
+    if total > MAX_LATTICE:
+        raise SceneError(f"a lattice of {' x '.join(str(max(n, 1)) for n in n_per_axis)} = "
+                         f"{total:.3g} particles is beyond one machine's memory (initial.n "
+                         "counts points per axis for lattice scenes)")
     axes = [lo[k] + (np.arange(max(n_per_axis[k], 1)) + 0.5) * spacing[k]
             if n_per_axis[k] > 0 else np.zeros(1) for k in range(3)]
     grid = np.meshgrid(*axes, indexing="ij")
