@@ -35,8 +35,8 @@ class RunParams:
     log_every: int = param(10, "print a step line every this many steps (every step goes "
                            "to timing.csv)", min=1)
     snapshots: bool = param(True, "write HDF5 snapshots")
-    threads: int = param(1, "numba threads per rank for the neighbour search and gravity "
-                         "(results are the same bits for any number)", min=1)
+    threads: int = param(1, "numba threads per rank for the neighbour search, density, force "
+                         "and gravity loops (the same bits for any number)", min=1)
 
 
 @dataclass(frozen=True)
