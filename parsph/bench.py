@@ -73,9 +73,7 @@ def snapshot_bench(n_side: int, comm, json_path: str | None) -> dict:
                   f"{comm.Get_size()} rank(s), parallel HDF5 {PARALLEL_HDF5}")
             print(f"  collective writer {result['collective_MB_s']:.0f} MB/s ({wall:.2f} s); "
                   f"plain h5py on one process {result['serial_MB_s']:.0f} MB/s ({serial:.2f} s)")
-            if json_path:
-                with open(json_path, "w") as f:
-                    json.dump(result, f, indent=2)
+            _write_json(json_path, result)
         comm.Barrier()
     return result
 
@@ -159,10 +157,14 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
                   f"{per_rank[:, 0].max() / 1e6:.3f}), {per_rank[:, 2].mean():.0f} ghosts, "
                   f"{per_rank[:, 3].mean():.0f} imported nodes; cost imbalance "
                   f"{result['cost_imbalance']:.3f}")
-        if json_path:
-            with open(json_path, "w") as f:
-                json.dump(result, f, indent=2)
+        _write_json(json_path, result)
     return result
+
+
+def _write_json(path: str | None, result: dict) -> None:
+    if path:
+        with open(path, "w") as f:
+            json.dump(result, f, indent=2)
 
 
 def _energy_error(e0: dict, e1: dict, gravity: bool) -> float:
@@ -175,7 +177,8 @@ def _energy_error(e0: dict, e1: dict, gravity: bool) -> float:
 def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, comm,
                sets: list[str] | None = None) -> dict:
     """Cost per step against particle number on one rank, with the fits
-    t = a N^p and t = b N log2 N (expected: p ~ 1 for hydro, N log N for gravity)."""
+    t = a N^p, t = c N and t = N (a + b log2 N) (expected: linear for hydro,
+    N log N for gravity)."""
     rows = []
     for n_particles in sizes:
         n = round(n_particles ** (1.0 / 3.0)) if case in LATTICE else n_particles
@@ -188,14 +191,15 @@ def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, c
     N = np.array([r["particles"] for r in rows], float)
     t = np.array([r["seconds_per_step"] for r in rows])
     p, loga = np.polyfit(np.log(N), np.log(t), 1)
-    nlogn = N * np.log2(N)
-    b = float(np.sum(nlogn * t) / np.sum(nlogn * nlogn))  # least squares through 0
+    # t = N (a + b log2 N): the cost per particle grows with the tree depth
+    b, a = np.polyfit(np.log2(N), t / N, 1) if N.size > 1 else (0.0, float(t[0] / N[0]))
     lin = float(np.sum(N * t) / np.sum(N * N))
     spread = lambda model: float(np.max(np.abs(model / t - 1.0)))  # noqa: E731
     result = {"case": case, "steps": steps, "rows": rows,
               "power_law": {"a": float(np.exp(loga)), "p": float(p),
                             "max_rel_dev": spread(np.exp(loga) * N ** p)},
-              "n_log_n": {"b": b, "max_rel_dev": spread(b * nlogn)},
+              "n_log_n": {"a": float(a), "b": float(b),
+                          "max_rel_dev": spread(N * (a + b * np.log2(N)))},
               "linear": {"c": lin, "max_rel_dev": spread(lin * N)}}
     if comm.Get_rank() == 0:
         print(f"{'particles':>12}{'s/step':>10}{'updates/s':>12}{'us/particle':>13}")
@@ -205,11 +209,9 @@ def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, c
                   f"{r['seconds_per_step'] / r['particles'] * 1e6:>13.2f}")
         print(f"fit t = a N^p: p = {p:.3f} (worst point off by "
               f"{result['power_law']['max_rel_dev']:.1%}); t = c N: worst "
-              f"{result['linear']['max_rel_dev']:.1%}; t = b N log2 N: worst "
-              f"{result['n_log_n']['max_rel_dev']:.1%}")
-        if json_path:
-            with open(json_path, "w") as f:
-                json.dump(result, f, indent=2)
+              f"{result['linear']['max_rel_dev']:.1%}; t = N (a + b log2 N): a = {a * 1e6:.3g} "
+              f"us, b = {b * 1e6:.3g} us, worst {result['n_log_n']['max_rel_dev']:.1%}")
+        _write_json(json_path, result)
     return result
 
 
@@ -258,10 +260,9 @@ def volume_bench(case: str, n: int | None, ranks: list[int], steps: int, json_pa
                  sets: list[str] | None = None) -> dict:
     """Communication volume per rank and step at each rank count (oversubscribed
     ranks count bytes correctly, their speed means nothing), split into the
-    point-to-point exchanges (ghosts, imported subtrees, migration), which scale
-    with a domain's surface, and the allgathers, which every rank receives whole.
-    Fits p2p = a (N/P)^q and gathered = c1 N (P-1)/P + c2 (P-1), and projects both
-    to P = 64..1024 ranks and N = 10^7..10^9 particles."""
+    point-to-point exchanges (ghosts, imported subtrees, migration) and the
+    allgathers, which every rank receives whole; then the model of
+    :func:`volume_model` projected to P = 64..1024 ranks and N = 10^7..10^9."""
     with tempfile.TemporaryDirectory() as tmp:
         launch, finish = _launcher(case, n, steps, sets, tmp)
         print(f"volume of bench {case}: one rank (the compute time) ...", flush=True)
@@ -271,54 +272,70 @@ def volume_bench(case: str, n: int | None, ranks: list[int], steps: int, json_pa
             print(f"  communication volume at -n {p} ...", flush=True)
             runs[p], = finish(launch(f"vol{p}", p))
     N = runs[ranks[0]]["particles"]
-    P = np.array(ranks, float)
-    recv = np.array([np.mean(runs[p]["bytes_received_per_rank_per_step"]) for p in ranks])
-    gath = np.array([np.mean(runs[p]["bytes_gathered_per_rank_per_step"]) for p in ranks])
-    p2p = recv - gath
-    q, loga = np.polyfit(np.log(N / P), np.log(p2p), 1)
-    basis = np.column_stack([N * (P - 1) / P, P - 1])
-    (c1, c2), *_ = np.linalg.lstsq(basis, gath, rcond=None)
-    us_per_particle = 1e6 * one["seconds_per_step"] / N
-    rows = []
-    for n_proj in PROJECT_PARTICLES:
-        for p_proj in PROJECT_RANKS:
-            pp = float(np.exp(loga) * (n_proj / p_proj) ** q)
-            gg = float(c1 * n_proj * (p_proj - 1) / p_proj + c2 * (p_proj - 1))
-            compute = n_proj / p_proj * us_per_particle * 1e-6
-            rows.append({"particles": n_proj, "ranks": p_proj, "p2p_MB": pp / 1e6,
-                         "gathered_MB": gg / 1e6,
-                         "comm_seconds": (pp + gg) / LINK_BYTES_PER_S,
-                         "compute_seconds": compute})
-    result = {"case": case, "particles": N, "steps": steps,
-              "measured": {int(p): {"received_MB": float(r) / 1e6, "p2p_MB": float(a) / 1e6,
-                                    "gathered_MB": float(g) / 1e6,
-                                    "ghosts": float(np.mean(runs[p]["ghosts_per_rank"])),
-                                    "imported_nodes": float(np.mean(
-                                        runs[p]["imported_nodes_per_rank"])),
-                                    "cost_imbalance": runs[p]["cost_imbalance"]}
-                           for p, r, a, g in zip(ranks, recv, p2p, gath)},
-              "fit": {"p2p_a": float(np.exp(loga)), "p2p_q": float(q), "gathered_c1": float(c1),
-                      "gathered_c2": float(c2)},
-              "compute_us_per_particle_one_rank": us_per_particle,
-              "link_bytes_per_s": LINK_BYTES_PER_S, "projection": rows}
+    measured = {}
+    for p in ranks:
+        recv = float(np.mean(runs[p]["bytes_received_per_rank_per_step"]))
+        gath = float(np.mean(runs[p]["bytes_gathered_per_rank_per_step"]))
+        measured[int(p)] = {"received_MB": recv / 1e6, "p2p_MB": (recv - gath) / 1e6,
+                            "gathered_MB": gath / 1e6,
+                            "ghosts": float(np.mean(runs[p]["ghosts_per_rank"])),
+                            "imported_nodes": float(np.mean(runs[p]["imported_nodes_per_rank"])),
+                            "cost_imbalance": runs[p]["cost_imbalance"]}
+    result = {"case": case, "particles": N, "steps": steps, "measured": measured,
+              **volume_model(N, measured, 1e6 * one["seconds_per_step"] / N)}
     print(f"bench {case} {N:,} particles: received per rank and step")
     print(f"{'ranks':<7}{'p2p MB':>9}{'allgather MB':>14}{'ghosts':>9}{'imp. nodes':>12}"
           f"{'imbalance':>11}")
-    for p, m in result["measured"].items():
+    for p, m in measured.items():
         print(f"{p:<7}{m['p2p_MB']:>9.3f}{m['gathered_MB']:>14.4f}{m['ghosts']:>9.0f}"
               f"{m['imported_nodes']:>12.0f}{m['cost_imbalance']:>11.3f}")
-    print(f"fit: p2p = {np.exp(loga):.3g} (N/P)^{q:.3f} bytes; allgather = {c1:.3g} N (P-1)/P "
-          f"+ {c2:.3g} (P-1) bytes")
+    f = result["fit"]
+    print(f"p2p: (N/P)^{f['p2p_q_free']:.3f} over the measured ranks (domains still open on "
+          f"some sides); projected as {f['p2p_anchor_MB']:.3g} MB x ((N/P) / "
+          f"{f['p2p_anchor_n']:.3g})^(2/3) from -n {f['p2p_anchor_ranks']}")
+    print(f"allgather = {f['gathered_c1']:.3g} N (P-1)/P + {f['gathered_c2']:.3g} (P-1) bytes")
     print(f"projection (link {LINK_BYTES_PER_S / 1e9:.0f} GB/s, compute "
-          f"{us_per_particle:.2f} us per particle update as measured on one core):")
+          f"{result['compute_us_per_particle_one_rank']:.2f} us per particle update as "
+          f"measured on one core):")
     print(f"{'N':>8}{'P':>6}{'p2p MB':>9}{'allgather MB':>14}{'comm s':>9}{'compute s':>11}")
-    for r in rows:
+    for r in result["projection"]:
         print(f"{r['particles']:>8.0e}{r['ranks']:>6}{r['p2p_MB']:>9.1f}{r['gathered_MB']:>14.1f}"
               f"{r['comm_seconds']:>9.3f}{r['compute_seconds']:>11.2f}")
-    if json_path:
-        with open(json_path, "w") as f:
-            json.dump(result, f, indent=2)
+    _write_json(json_path, result)
     return result
+
+
+def volume_model(n_particles: int, measured: dict, us_per_particle: float) -> dict:
+    """Fit and projection of measured volumes ({ranks: {"p2p_MB", "gathered_MB"}}).
+
+    Point-to-point bytes follow a domain's surface, (N/P)^(2/3), once every domain
+    has neighbours on all sides; at the few ranks measured here the first cuts are
+    slabs with one or two faces, so the free power-law fit comes out flatter, and the
+    projection anchors the 2/3 law at the largest rank count measured. Allgathered
+    bytes (ghost-request boxes per 256 particles, top-leaf records) are fitted as
+    c1 N (P-1)/P + c2 (P-1)."""
+    ranks = sorted(measured)
+    P = np.array(ranks, float)
+    p2p = np.array([measured[p]["p2p_MB"] for p in ranks]) * 1e6
+    gath = np.array([measured[p]["gathered_MB"] for p in ranks]) * 1e6
+    q_free = float(np.polyfit(np.log(n_particles / P), np.log(p2p), 1)[0]) if P.size > 1 \
+        else float("nan")
+    anchor_n = n_particles / P[-1]
+    basis = np.column_stack([n_particles * (P - 1) / P, P - 1])
+    (c1, c2), *_ = np.linalg.lstsq(basis, gath, rcond=None)
+    rows = []
+    for n_proj in PROJECT_PARTICLES:
+        for p_proj in PROJECT_RANKS:
+            pp = float(p2p[-1] * (n_proj / p_proj / anchor_n) ** (2.0 / 3.0))
+            gg = float(c1 * n_proj * (p_proj - 1) / p_proj + c2 * (p_proj - 1))
+            rows.append({"particles": n_proj, "ranks": p_proj, "p2p_MB": pp / 1e6,
+                         "gathered_MB": gg / 1e6, "comm_seconds": (pp + gg) / LINK_BYTES_PER_S,
+                         "compute_seconds": n_proj / p_proj * us_per_particle * 1e-6})
+    return {"fit": {"p2p_q_free": q_free, "p2p_anchor_ranks": int(P[-1]),
+                    "p2p_anchor_n": anchor_n, "p2p_anchor_MB": float(p2p[-1]) / 1e6,
+                    "gathered_c1": float(c1), "gathered_c2": float(c2)},
+            "compute_us_per_particle_one_rank": us_per_particle,
+            "link_bytes_per_s": LINK_BYTES_PER_S, "projection": rows}
 
 
 def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
@@ -364,7 +381,5 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
     for p, v in result["volume"].items():
         print(f"{p:<7}{v['sent_MB_mean']:>19.3f}{v['sent_MB_max']:>8.3f}{v['ghosts_mean']:>13.0f}"
               f"{v['imported_nodes_mean']:>17.0f}{v['cost_imbalance']:>11.3f}")
-    if json_path:
-        with open(json_path, "w") as f:
-            json.dump(result, f, indent=2)
+    _write_json(json_path, result)
     return result

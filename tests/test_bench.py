@@ -35,3 +35,18 @@ def test_size_fit_recovers_a_power_law(monkeypatch):
     r = bench.size_bench("hydro_box", [8000, 64000], 1, None, MPI.COMM_SELF)
     assert [row["particles"] for row in r["rows"]] == [8000, 64000]  # 20^3 and 40^3
     assert np.isfinite(r["n_log_n"]["b"])
+
+
+def test_volume_model_recovers_its_laws():
+    """Synthetic volumes p2p = 5e3 (N/P)^(2/3) bytes, allgather = 1.5 N (P-1)/P + 2e3 (P-1):
+    the fit returns both, and the projection follows them."""
+    n = 10**6
+    measured = {p: {"p2p_MB": 5e3 * (n / p) ** (2 / 3) / 1e6,
+                    "gathered_MB": (1.5 * n * (p - 1) / p + 2e3 * (p - 1)) / 1e6}
+                for p in (2, 4, 8, 16)}
+    m = bench.volume_model(n, measured, 10.0)
+    assert abs(m["fit"]["p2p_q_free"] - 2 / 3) < 1e-9
+    assert abs(m["fit"]["gathered_c1"] - 1.5) < 1e-9 and abs(m["fit"]["gathered_c2"] - 2e3) < 1e-6
+    row = next(r for r in m["projection"] if r["particles"] == 10**8 and r["ranks"] == 256)
+    assert abs(row["p2p_MB"] - 5e3 * (1e8 / 256) ** (2 / 3) / 1e6) < 1e-9
+    assert abs(row["compute_seconds"] - 1e8 / 256 * 10e-6) < 1e-9
