@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from typing import Callable, ClassVar
 
+import numpy as np
+
 #: stages of one force evaluation, in execution order
 STAGE_ORDER = ("smoothing", "neighbours", "density", "eos", "switches", "force", "gravity",
                "external")
@@ -68,8 +70,14 @@ class Effect:
     def after_step(self, ctx, dt: float) -> None:
         """Called after every accepted step."""
 
+    def timesteps(self, ctx) -> np.ndarray | None:
+        """The largest stable step of each own particle for this effect (None: no limit)."""
+        return None
+
     def timestep(self, ctx) -> float:
-        return math.inf
+        """The step this effect allows the whole run: the smallest of :meth:`timesteps`."""
+        dt = self.timesteps(ctx)
+        return math.inf if dt is None else float(dt.min(initial=math.inf))
 
     def state(self) -> dict:
         """What a checkpoint must keep of the effect besides particle fields: numbers

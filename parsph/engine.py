@@ -15,7 +15,7 @@ from parsph.effects import STAGE_ORDER, assemble
 from parsph.errors import RunError, SceneError
 from parsph.ics import GENERATORS
 from parsph.integrate import make_integrator
-from parsph.integrate.timestep import cooling_dt, force_dt
+from parsph.integrate.timestep import cooling_dts, force_dts
 from parsph.parallel import Domain
 from parsph.parallel.decompose import Decomposition
 from parsph.parallel.essential import GravityExchange
@@ -399,14 +399,27 @@ class Simulation:
         ctx.evaluated = True
 
     # ---- time step ------------------------------------------------------
-    def timestep(self) -> float:
+    def particle_timesteps(self) -> dict[str, np.ndarray]:
+        """Each criterion's largest stable step for every own particle (after an
+        evaluation): the effects' own (Courant, gravity, ...), force and cooling."""
         s, own, ip = self.store, self.domain.owned, self.scene.integrator
-        dts = [e.timestep(self.ctx) for e in self.effects]
+        n = own.stop - own.start
+        out = {}
+        for e in self.effects:
+            dt = e.timesteps(self.ctx)
+            scalar = e.timestep(self.ctx) if dt is None else None
+            if dt is not None or scalar < math.inf:  # an effect may only give one number
+                out[e.name] = dt if dt is not None else np.full(n, scalar)
         if "h" in s:
-            dts.append(force_dt(s["h"][own], s["acc"][own], ip.force_factor))
+            out["force"] = force_dts(s["h"][own], s["acc"][own], ip.force_factor)
         if self.scene.energy_equation:
-            dts.append(cooling_dt(s["u"][own], s["du"][own], ip.energy_factor))
-        dt = self.domain.min(min(dts))
+            out["cooling"] = cooling_dts(s["u"][own], s["du"][own], ip.energy_factor)
+        return out
+
+    def timestep(self) -> float:
+        ip = self.scene.integrator
+        dts = [float(v.min(initial=math.inf)) for v in self.particle_timesteps().values()]
+        dt = self.domain.min(min(dts, default=math.inf))
         if ip.dt_max > 0:
             dt = min(dt, ip.dt_max)
         if self.dt_next > 0:

@@ -533,17 +533,17 @@ class SelfGravity(Effect):
         phi[:] = pot[:n]
         inter[:] = cnt[:n]
 
-    def timestep(self, ctx) -> float:
+    def timesteps(self, ctx) -> np.ndarray | None:
         """C_f sqrt(eps / |a|) with eps the softening length (gravitational h or epsilon)."""
         s, own = ctx.store, ctx.own
         if self.soft == NONE:
-            return np.inf
+            return None
         eps = self.grav_h(ctx)[own] if self.soft == KERNEL else np.full(own.stop - own.start,
                                                                         self.p.epsilon)
         a = np.sqrt(np.einsum("ij,ij->i", s["acc"][own], s["acc"][own]))
         with np.errstate(divide="ignore"):
             dt = np.where(a > 0, np.sqrt(eps / a), np.inf)
-        return self.scene.integrator.force_factor * float(dt.min(initial=np.inf))
+        return self.scene.integrator.force_factor * dt
 
     def _work(self, ctx) -> float:
         s, own = ctx.store, ctx.own

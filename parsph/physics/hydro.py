@@ -142,7 +142,7 @@ class PressureForce(Effect):
                        s[ctx.reconstruct[0]] if ctx.reconstruct else None,
                        ctx.reconstruct[1] if ctx.reconstruct else 0.0)
 
-    def timestep(self, ctx) -> float:
+    def timesteps(self, ctx) -> np.ndarray:
         """Courant: C h / (c + 1.2 (alpha c + beta max|mu|)) (Monaghan 1992)."""
         s, own = ctx.store, ctx.own
         c = s["cs"][own]
@@ -152,4 +152,4 @@ class PressureForce(Effect):
             signal = c + 1.2 * (alpha * c + beta * s["mumax"][own])
         with np.errstate(divide="ignore"):
             dt = np.where(signal > 0, s["h"][own] / signal, np.inf)
-        return self.scene.integrator.courant * float(dt.min(initial=np.inf))
+        return self.scene.integrator.courant * dt
