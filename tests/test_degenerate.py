@@ -79,3 +79,17 @@ def test_absurd_lattice_is_a_scene_error():
 
     with pytest.raises(SceneError, match="points per axis"):
         Simulation(load_scene("box", ["initial.n=64000"]), comm=MPI.COMM_SELF, quiet=True)
+
+
+def test_coincident_particles_direct_gravity():
+    """Kernel-softened direct gravity of two coincident particles (plus a third): finite
+    (the branch-free kernel law divides by r = 0 in the pieces it does not use), and the
+    twins pull nothing on each other."""
+    from parsph.physics.gravity import KERNEL, direct_gravity
+
+    pos = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    acc, phi = np.zeros((3, 3)), np.zeros(3)
+    direct_gravity(pos, np.ones(3), np.full(3, 0.5), np.arange(3), KERNEL, 0.0, 1.0, acc, phi)
+    assert np.all(np.isfinite(acc)) and np.all(np.isfinite(phi))
+    assert np.allclose(acc[:, 0], [1.0, 1.0, -2.0], rtol=1e-14)  # Newtonian beyond 2 h_ij
+    assert np.isclose(phi[0], -1.4 / 0.5 - 1.0, rtol=1e-14)  # phi~(0) = -7/5 of the twin

@@ -430,7 +430,7 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, bo
     return missing
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # the kernel law divides by r = 0 in unused lanes
 def direct_gravity(pos, mass, hg, targets, soft, eps, G, acc, phi):
     """Direct summation over all pairs (reference and small N); same pair law.
     Adds to acc[t] and sets phi[t] for particle targets[t]."""
