@@ -20,10 +20,10 @@ Tree nodes carry mass, centre of mass, the traceless quadrupole
 Q_ab = sum m (3 d_a d_b - d^2 delta_ab) and the largest gravitational h below
 them. A node is accepted (its multipoles used) when the particle lies outside
 its box by more than the kernel overlap h_i + hmax_node, and the opening
-criterion holds (tested for a group of particles at once, see tree_gravity): geometric, l / d < theta (l the node's largest box side, d
-the distance to its centre of mass), or relative (GADGET-2),
-G M l^2 / d^4 < alpha |a_old|. Otherwise it is opened; leaves are summed
-particle by particle in key order.
+criterion holds (tested for a group of particles at once, see tree_gravity):
+geometric, l / d < theta (l the node's largest box side, d the distance to
+its centre of mass), or relative (GADGET-2), G M l^2 / d^4 < alpha |a_old|.
+Otherwise it is opened; leaves are summed particle by particle in key order.
 """
 from __future__ import annotations
 
