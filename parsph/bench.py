@@ -339,12 +339,11 @@ def volume_model(n_particles: int, measured: dict, us_per_particle: float) -> di
 
 
 def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
-                  sets: list[str] | None = None, volume_ranks=(2, 4, 8)) -> dict:
+                  sets: list[str] | None = None) -> dict:
     """Strong scaling of ``case`` on this machine, run from one process that
     starts the others: one rank; two independent one-rank processes at once
     (the machine's own two-process ceiling: shared caches, memory bandwidth and
-    clocks); ``mpirun -n 2``; and the communication volume per rank and step at
-    each of ``volume_ranks`` (oversubscribed ranks count bytes correctly)."""
+    clocks); ``mpirun -n 2``. (The bytes per rank at more ranks: :func:`volume_bench`.)"""
     with tempfile.TemporaryDirectory() as tmp:
         launch, finish = _launcher(case, n, steps, sets, tmp)
         print(f"scaling of bench {case}: one rank ...", flush=True)
@@ -353,22 +352,12 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
         pair = finish(launch("pair_a", 1), launch("pair_b", 1))
         print("  mpirun -n 2 ...", flush=True)
         two, = finish(launch("two", 2))
-        volume = {}
-        for p in volume_ranks:
-            print(f"  communication volume at -n {p} ...", flush=True)
-            volume[p], = finish(launch(f"vol{p}", p))
     ceiling = sum(r["updates_per_second"] for r in pair)
     r1, r2 = one["updates_per_second"], two["updates_per_second"]
     result = {"case": case, "particles": one["particles"], "steps": steps,
               "one_rank": r1, "two_independent": ceiling, "two_ranks": r2,
               "speedup": r2 / r1, "ceiling_speedup": ceiling / r1,
               "efficiency_vs_ceiling": r2 / ceiling, "efficiency_vs_ideal": r2 / (2 * r1),
-              "volume": {p: {"sent_MB_mean": float(np.mean(v["bytes_sent_per_rank_per_step"])) / 1e6,
-                             "sent_MB_max": float(np.max(v["bytes_sent_per_rank_per_step"])) / 1e6,
-                             "ghosts_mean": float(np.mean(v["ghosts_per_rank"])),
-                             "imported_nodes_mean": float(np.mean(v["imported_nodes_per_rank"])),
-                             "cost_imbalance": v["cost_imbalance"]}
-                         for p, v in volume.items()},
               "runs": {"one": one, "pair": pair, "two": two}}
     print(f"{'':<34}{'updates/s':>12}{'speed-up':>10}")
     print(f"{'one rank':<34}{r1:>12,.0f}{1.0:>10.2f}")
@@ -376,10 +365,5 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
     print(f"{'mpirun -n 2':<34}{r2:>12,.0f}{r2 / r1:>10.2f}")
     print(f"parallel efficiency at -n 2: {r2 / ceiling:.1%} of this machine's two-process "
           f"ceiling ({r2 / (2 * r1):.1%} of 2x one rank)")
-    print(f"{'ranks':<7}{'sent MB/rank/step':>19}{'max':>8}{'ghosts/rank':>13}"
-          f"{'imp. nodes/rank':>17}{'imbalance':>11}")
-    for p, v in result["volume"].items():
-        print(f"{p:<7}{v['sent_MB_mean']:>19.3f}{v['sent_MB_max']:>8.3f}{v['ghosts_mean']:>13.0f}"
-              f"{v['imported_nodes_mean']:>17.0f}{v['cost_imbalance']:>11.3f}")
     _write_json(json_path, result)
     return result

@@ -52,8 +52,7 @@ def _parser() -> argparse.ArgumentParser:
                         "10^7-10^9 particles")
     p.add_argument("--scaling", action="store_true",
                    help="strong scaling from one process: 1 rank, two independent 1-rank runs "
-                        "(this machine's ceiling), mpirun -n 2, and the communication volume "
-                        "at -n 2, 4, 8")
+                        "(this machine's ceiling), mpirun -n 2 (bytes per rank: --volume)")
     p = sub.add_parser("study", help="accuracy against time: sweep the accuracy knobs on "
                                      "reference problems (CSV, Markdown, Pareto plots)")
     p.add_argument("--problems", default=None, metavar="LIST",

@@ -42,16 +42,11 @@ GEOMETRIC, RELATIVE = 0, 1
 GROUP_SIZE = 64
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
     """(dphi/dr / r, phi) of a unit mass at distance r (h: the pair's h_ij)."""
     if soft == KERNEL:
-        hinv = 1.0 / h
-        q = r * hinv
-        if q < 2.0:
-            return _m4_softened(q, hinv)
-        rinv = 1.0 / r
-        return rinv * rinv * rinv, -rinv
+        return _kernel_law(r * r, h)
     if soft == PLUMMER:
         s2 = r * r + eps * eps
         sinv = 1.0 / math.sqrt(s2)
@@ -60,31 +55,16 @@ def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
     return rinv * rinv * rinv, -rinv
 
 
-@njit(cache=True, inline="always")
-def _m4_softened(q: float, hinv: float) -> tuple[float, float]:
-    """The M4 kernel-softened (dphi/dr / r, phi) inside the kernel, q < 2."""
-    h3inv = hinv * hinv * hinv
-    q2 = q * q
-    if q < 1.0:
-        return ((4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) * h3inv,
-                (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv)
-    q3 = q2 * q
-    qinv = 1.0 / q
-    return ((8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv,
-            (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv)
-
-
-@njit(cache=True, inline="always")
-def _kernel_pair(dx, dy, dz, hi, hj, mj, G):
-    """The kernel-softened pull of j on i at offset (dx, dy, dz) and the potential:
-    all three pieces of the law are evaluated and the right one selected (the
-    same operations as :func:`softened`, so the same bits), which lets a loop
-    over pairs run in vector lanes instead of branching per pair."""
-    r2 = dx * dx + dy * dy + dz * dz
-    hij = 0.5 * (hi + hj)
+@njit(cache=True, inline="always", error_model="numpy")
+def _kernel_law(r2: float, h: float) -> tuple[float, float]:
+    """(dphi/dr / r, phi) of a unit M4 mass of width h at squared distance r2 (the
+    closed forms above). Both pieces inside the kernel and the Newtonian law are
+    evaluated and one is selected, without branches, so that a loop over pairs
+    runs in vector lanes; at r = 0 the unused pieces divide by zero (harmless
+    under numpy's error model, which every caller uses)."""
     r = math.sqrt(r2)
     rinv = 1.0 / r
-    hinv = 1.0 / hij
+    hinv = 1.0 / h
     q = r * hinv
     h3inv = hinv * hinv * hinv
     q2 = q * q
@@ -94,9 +74,17 @@ def _kernel_pair(dx, dy, dz, hi, hj, mj, G):
     ph_in = (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv
     fr_out = (8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv
     ph_out = (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv
-    newton = r2 >= 4.0 * hij * hij or q >= 2.0
+    newton = r2 >= 4.0 * h * h or q >= 2.0
     fr = rinv * rinv * rinv if newton else (fr_in if q < 1.0 else fr_out)
     ph = -rinv if newton else (ph_in if q < 1.0 else ph_out)
+    return fr, ph
+
+
+@njit(cache=True, inline="always")
+def _kernel_pair(dx, dy, dz, hi, hj, mj, G):
+    """The kernel-softened pull of j on i at offset (dx, dy, dz) and the potential
+    (:func:`_kernel_law` with h_ij = (h_i + h_j) / 2)."""
+    fr, ph = _kernel_law(dx * dx + dy * dy + dz * dz, 0.5 * (hi + hj))
     gm = G * mj
     return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
 
@@ -251,7 +239,7 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
     no kernel overlap (the box is farther than ``reach`` from the node's h-box)
     and the opening criterion at the box's point nearest to the centre of mass.
     Monotone: a box inside g, with a smaller reach and a larger amin, accepts too.
-    The walk in :func:`tree_gravity` writes the same test out (a call per visited
+    The walk in :func:`_walk_range` writes the same test out (a call per visited
     node is slow); should the two ever differ, a walk meets a ``pruned`` node and
     the run stops, which the multi-rank tests would show."""
     if boxes_dist2(glo, ghi, g, hbox_lo, hbox_hi, node) <= reach * reach:
@@ -322,9 +310,9 @@ def _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q, quadru
 
 
 @njit(cache=True, error_model="numpy")  # no zero-division checks: they block SIMD
-def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, box_hi, hbox_lo,
-                 hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft,
-                 eps, G, acc, phi, inter):
+def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, hbox_hi, M, com,
+                 Q, size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
+                 inter):
     """Accelerations (added to acc[i]) and potentials phi[i] of the particles
     of ``groups`` (rows of particle ranges first, last; aold: last |a_grav| per
     particle, for the relative criterion);
@@ -339,14 +327,14 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, b
     alone. The walk yields an interaction list (accepted nodes, then particles
     of opened leaves, in walk order) that each particle of the group sums."""
     return _walk_range(0, groups.shape[0], pos, mass, hg, groups, start, end, nxt, leaf, pruned,
-                       box_lo, box_hi, hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion,
-                       alpha, aold, quadrupole, soft, eps, G, acc, phi, inter)
+                       hbox_lo, hbox_hi, M, com, Q, size, theta, criterion, alpha, aold,
+                       quadrupole, soft, eps, G, acc, phi, inter)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo,
-                          box_hi, hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha,
-                          aold, quadrupole, soft, eps, G, acc, phi, inter):
+def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo,
+                          hbox_hi, M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft,
+                          eps, G, acc, phi, inter):
     """:func:`tree_gravity` with the groups cut into ``chunks`` consecutive runs
     that numba threads walk at once: a group writes only its own particles and
     sums exactly as in the serial walk, so every thread count gives the same bits."""
@@ -354,16 +342,16 @@ def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, 
     missing = np.zeros(chunks, np.int64)
     for c in prange(chunks):
         missing[c] = _walk_range(c * ng // chunks, (c + 1) * ng // chunks, pos, mass, hg, groups,
-                                 start, end, nxt, leaf, pruned, box_lo, box_hi, hbox_lo, hbox_hi,
-                                 hgmax, M, com, Q, size, theta, criterion, alpha, aold,
-                                 quadrupole, soft, eps, G, acc, phi, inter)
+                                 start, end, nxt, leaf, pruned, hbox_lo, hbox_hi, M, com, Q, size,
+                                 theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc,
+                                 phi, inter)
     return missing.sum()
 
 
 @njit(cache=True, error_model="numpy")
-def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, box_lo, box_hi,
-                hbox_lo, hbox_hi, hgmax, M, com, Q, size, theta, criterion, alpha, aold, quadrupole,
-                soft, eps, G, acc, phi, inter):
+def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, hbox_hi,
+                M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
+                inter):
     """The walks and sums of groups g0..g1-1 (see :func:`tree_gravity`), with
     their own scratch arrays."""
     nn = start.size
@@ -523,8 +511,8 @@ class SelfGravity(Effect):
         pot = np.zeros(t.pos.shape[0])
         cnt = np.zeros(t.pos.shape[0], np.int64)
         args = (t.pos, t.mass, t.hg, t.groups, t.start, t.end, t.next, t.leaf, t.pruned,
-                t.box_lo, t.box_hi, t.hbox_lo, t.hbox_hi, t.hgmax, t.M, t.com, t.Q, t.size, theta,
-                crit, p.alpha, aold, p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt)
+                t.hbox_lo, t.hbox_hi, t.M, t.com, t.Q, t.size, theta, crit, p.alpha, aold,
+                p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt)
         missing = ctx.run_kernel(tree_gravity, tree_gravity_threaded, *args)
         if missing:
             raise AssertionError(f"{missing} gravity walks needed tree nodes that were not "
