@@ -6,7 +6,9 @@ those values with the other ranks after the stage), and offers:
 
 * ``prepare(ctx)``   set options other stages may use (e.g. viscosity pair terms),
 * ``stages()``       {stage name: callable(ctx)}, run in ``STAGE_ORDER``,
-* ``timestep(ctx)``  its limit on the global time step (inf if none),
+* ``timesteps(ctx)`` its limit on each particle's time step (None if none),
+* ``after_step(ctx, dt)`` / ``after_particle_steps(ctx, rows, dt)`` what it
+  integrates in time, after a global step / after particles' block steps,
 * ``energies(ctx)``  its contributions to the energy diagnostics.
 
 Effects do not import each other; the engine orders their stages and the
@@ -69,6 +71,10 @@ class Effect:
 
     def after_step(self, ctx, dt: float) -> None:
         """Called after every accepted step."""
+
+    def after_particle_steps(self, ctx, rows: np.ndarray, dt: np.ndarray) -> None:
+        """Block time steps: called after every force evaluation of a cycle, for the
+        own rows whose steps (of lengths dt) ended there (instead of after_step)."""
 
     def timesteps(self, ctx) -> np.ndarray | None:
         """The largest stable step of each own particle for this effect (None: no limit)."""

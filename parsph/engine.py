@@ -25,6 +25,7 @@ from parsph.particles import ParticleStore
 from parsph.timers import Timers
 from parsph.tree import build_tree, morton_keys, sort_order
 from parsph.tree.octree import build_forest
+from parsph.tree.search import list_minimum
 from parsph.units import Units
 
 BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
@@ -86,10 +87,35 @@ class ForceContext:
     pairs: int = 0  # neighbour pairs of the owned particles in the last evaluation
     nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
     cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
+    #: block time steps: the own rows (0-based) this evaluation updates, or None for all
+    active: np.ndarray | None = None
+    active_mask: np.ndarray | None = None  # the same as a uint8 flag per own row
+    _compact: dict = field(default_factory=dict)
 
     @property
     def own(self) -> slice:
         return slice(self.lo, self.hi)
+
+    def set_targets(self) -> None:
+        """ctx.targets: the store rows this evaluation updates."""
+        self.targets = np.arange(self.lo, self.hi) if self.active is None else \
+            self.lo + self.active
+
+    def out(self, name: str) -> np.ndarray:
+        """The rows of field ``name`` for ``targets``, for a stage to write: the own
+        rows themselves, or (block steps) a compact copy that :meth:`put_back`
+        returns to the store after the stage."""
+        arr = self.store[name]
+        if self.active is None:
+            return arr[self.own]
+        if name not in self._compact:
+            self._compact[name] = arr[self.targets]
+        return self._compact[name]
+
+    def put_back(self) -> None:
+        for name, rows in self._compact.items():
+            self.store[name][self.targets] = rows
+        self._compact.clear()
 
     def run_kernel(self, serial, threaded, *args):
         """serial(*args), or with [run] threads > 1 threaded(chunks, *args): the
@@ -323,7 +349,7 @@ class Simulation:
             ctx.tree = build_tree(keys, W["pos"], self.leaf_size)
         ctx.store, ctx.lo, ctx.hi = W, nl, nl + n
         self._in_work = True
-        ctx.targets = np.arange(nl, nl + n)
+        ctx.set_targets()
         if "vel" in g:
             ctx.vel = np.concatenate([g["vel"][:nl], self._vel_own, g["vel"][nl:]])
         if "u" in g:
@@ -351,7 +377,7 @@ class Simulation:
                 S[f][...] = ctx.store[f][ctx.lo:ctx.hi]
             self._in_work = False
         ctx.store, ctx.lo, ctx.hi = S, 0, S.n
-        ctx.targets = np.arange(S.n)
+        ctx.set_targets()
         ctx.tree = ctx.forest
         if self._vel_own is not None:
             ctx.vel, ctx.u = self._vel_own, self._u_own
@@ -370,17 +396,25 @@ class Simulation:
                     self.domain.allgatherv(hg), self.domain.owned_offset())
 
     # ---- one force evaluation --------------------------------------------
-    def evaluate(self, vel: np.ndarray, u: np.ndarray | None) -> None:
-        """All stages at the current positions, with velocities (and u) at the force time."""
+    def evaluate(self, vel: np.ndarray, u: np.ndarray | None,
+                 active: np.ndarray | None = None) -> None:
+        """All stages at the current positions, with velocities (and u) at the force
+        time, for every own particle or (block time steps) the own rows ``active``:
+        the others keep their values and serve only as neighbours and sources."""
         ctx = self.ctx
         self._vel_own, self._u_own = vel, u
+        ctx.active = active
+        ctx.active_mask = None
+        if active is not None:
+            ctx.active_mask = np.zeros(self.store.n, np.uint8)
+            ctx.active_mask[active] = 1
         self._leave_work()
         with self.timers("tree"):
             ctx.forest.refit(self.store["pos"])
         ctx.cost = np.zeros(self.store.n, np.int64)
         accumulated = {f for e in self.effects for f in getattr(e, "accumulates", ())}
         for name in accumulated:
-            self.store[name][...] = 0.0
+            self.store[name][ctx.targets] = 0.0
         for e in self.effects:
             e.prepare(ctx)
         hydro = any("neighbours" in e.stages() for e in self.effects)
@@ -394,8 +428,9 @@ class Simulation:
                 if fn is not None:
                     with self.timers(STAGE_TIMER[stage]):
                         fn(ctx)
+                        ctx.put_back()
         self._leave_work()
-        self.store["cost"] = 1 + ctx.cost
+        self.store["cost"][ctx.targets] = 1 + ctx.cost[ctx.targets]
         ctx.evaluated = True
 
     # ---- time step ------------------------------------------------------
@@ -426,6 +461,69 @@ class Simulation:
             dt = min(dt, self.dt_next)
         return dt
 
+    def check_dt(self, dt: float) -> None:
+        """Stop with a diagnosis (and a diagnostic snapshot) when dt is below dt_min."""
+        if not dt >= self.scene.integrator.dt_min:
+            snap = self.output.diagnostic_snapshot("dt_collapse")
+            raise RunError(self.output.dt_collapse_message(dt, snap))
+
+    # ---- minima over neighbours (the block-step limiter) --------------------
+    def _lists_effect(self):
+        return next((e for e in self.effects if "neighbours" in e.stages()), None)
+
+    def _with_ghosts(self, values: np.ndarray) -> np.ndarray:
+        """Own-row values followed into the rows of the last work store (own + ghosts)."""
+        if not self.ctx.distributed:
+            return values
+        with self.timers("exchange"):
+            g = self.halo.send({"v": values})["v"]
+        nl = self.halo.n_lower
+        return np.concatenate([g[:nl], values, g[nl:]])
+
+    def neighbour_min(self, values: np.ndarray) -> np.ndarray | None:
+        """For every own particle the smallest of ``values`` (int64 per own row) over
+        its neighbours and itself, from fresh lists of all own particles (collective);
+        None in a scene without neighbour lists."""
+        lists = self._lists_effect()
+        if lists is None:
+            return None
+        ctx = self.ctx
+        ctx.active = ctx.active_mask = None
+        self._vel_own = self.store["vel"]
+        self._u_own = self.store["u"] if "u" in self.store else None
+        self._leave_work()
+        if ctx.distributed:
+            self._enter_halo(None)
+        ctx.cost = np.zeros(self.store.n, np.int64)
+        with self.timers("neighbours"):
+            lists.neighbours(ctx)
+        self._leave_work()
+        return self.list_min(values)
+
+    def list_min(self, values: np.ndarray) -> np.ndarray | None:
+        """For each target of the last force evaluation the smallest of ``values``
+        (int64 per own row) along its neighbour list (collective); None without lists."""
+        if self._lists_effect() is None:
+            return None
+        return list_minimum(self.ctx.nbr_off, self.ctx.nbr_idx, self._with_ghosts(values))
+
+    def scatter_min(self, values: np.ndarray) -> np.ndarray | None:
+        """The reverse: for each own particle the smallest ``values[t]`` of the targets t
+        of the last evaluation whose lists hold it, TICKS where none does (collective)."""
+        from parsph.integrate.block import TICKS
+
+        if self._lists_effect() is None:
+            return None
+        ctx, n = self.ctx, self.store.n
+        nl = self.halo.n_lower if ctx.distributed else 0
+        work = np.full(n + (self.halo.n_ghosts if ctx.distributed else 0), TICKS, np.int64)
+        np.minimum.at(work, ctx.nbr_idx, np.repeat(values, np.diff(ctx.nbr_off)))
+        own = work[nl:nl + n].copy()
+        if ctx.distributed:
+            with self.timers("exchange"):
+                self.halo.reduce_min(np.concatenate([work[:nl], work[nl + n:]]), own)
+        return own
+
     # ---- the run --------------------------------------------------------
     def initialise(self) -> float:
         """Sort, evaluate forces at t = 0 and write the first outputs; returns wall time."""
@@ -442,16 +540,17 @@ class Simulation:
         """One accepted step (Heun may retry); returns its dt."""
         self.timers.start_step()
         t_stop = self.output.next_stop(self.t)
-        while True:
-            dt = min(self.timestep(), t_stop - self.t)
-            if not dt >= self.scene.integrator.dt_min:
-                snap = self.output.diagnostic_snapshot("dt_collapse")
-                raise RunError(self.output.dt_collapse_message(dt, snap))
-            self.sort_and_build()
-            accepted, suggestion = self.integrator.step(self, dt)
-            self.dt_next = suggestion
-            if accepted:
-                break
+        if hasattr(self.integrator, "cycle"):  # block time steps
+            dt = self.integrator.cycle(self, t_stop - self.t)
+        else:
+            while True:
+                dt = min(self.timestep(), t_stop - self.t)
+                self.check_dt(dt)
+                self.sort_and_build()
+                accepted, suggestion = self.integrator.step(self, dt)
+                self.dt_next = suggestion
+                if accepted:
+                    break
         dom = self.domain
         dom.exchange_counts["migrated"] = self.decomp.migrated
         for k, v in dom.exchange_counts.items():
@@ -462,8 +561,9 @@ class Simulation:
         if self._fault == (self.domain.rank, self.step_count):
             raise RuntimeError(f"injected fault on rank {self.domain.rank} at step "
                                f"{self.step_count} (PARSPH_FAULT_RAISE)")
-        for e in self.effects:
-            e.after_step(self.ctx, dt)
+        if not hasattr(self.integrator, "cycle"):  # a cycle calls them after each substep
+            for e in self.effects:
+                e.after_step(self.ctx, dt)
         self.check_finite()
         return dt
 
@@ -566,7 +666,8 @@ class Simulation:
                                                            self.step_count >= rp.max_steps):
                 step_t0 = time.perf_counter()
                 self.step()
-                n_updates += self.store.n * self.integrator.evaluations_per_step
+                n_updates += getattr(self.integrator, "updates", None) or \
+                    self.store.n * self.integrator.evaluations_per_step
                 self.output.after_step(time.perf_counter() - step_t0)
                 if self.domain.any(bool(caught)):
                     path = self.output.checkpoint()

@@ -42,6 +42,11 @@ FIELDS: dict[str, FieldSpec] = {
     "agrav": FieldSpec((3,), np.float64, "GravAccelerations", "gravitational acceleration"),
     "vpred": FieldSpec((3,), np.float64, None, "velocity predicted to the force time"),
     "upred": FieldSpec((), np.float64, None, "u predicted to the force time"),
+    "wgrav": FieldSpec((), np.float64, None, "block time steps: m v . a_grav at the particle's "
+                       "last step boundary (the time-integrated potential energy)"),
+    "tick_begin": FieldSpec((), np.int64, None, "block time steps: start of the particle's "
+                            "step on the cycle's integer timeline"),
+    "tick_end": FieldSpec((), np.int64, None, "block time steps: end of the particle's step"),
     "cost": FieldSpec((), np.int64, None, "interactions in the last force evaluation (load balance)"),
 }
 

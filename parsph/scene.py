@@ -126,6 +126,9 @@ class IntegratorParams:
     tolerance: float = param(1e-3, "Heun: error tolerance per step (|dx|/h, |dv| dt/h, |du|/u)",
                              min=0.0, min_exclusive=True)
     dt_max: float = param(0.0, "largest time step (0: no limit)", unit="time", min=0.0)
+    block_levels: int = param(0, "leapfrog with block time steps: each particle steps at "
+                              "dt_max / 2^k with up to this many levels k below the longest "
+                              "(0: one global step)", min=0, max=30)
     dt_min: float = param(1e-12, "time-step floor: the run stops with a diagnosis below it",
                           unit="time", min=0.0)
 
@@ -340,6 +343,10 @@ def _check_combination(s: Scene) -> None:
         raise SceneError("[hydro] needs an [eos] table (kind = 'ideal', 'isothermal', "
                          "'polytropic', 'barotropic' or 'h2_he')")
     _check_units_and_eos(s)
+    if s.integrator.block_levels > 0 and s.integrator.kind != "leapfrog":
+        raise SceneError(f"integrator.block_levels = {s.integrator.block_levels} needs "
+                         f"kind = 'leapfrog' (block steps are a leapfrog; '{s.integrator.kind}' "
+                         "has one step for all)")
     if s.eos is not None and s.hydro is None:
         raise SceneError("[eos] is set but [hydro] is not: add [hydro] or remove [eos]")
     if s.viscosity is not None and s.hydro is None:

@@ -108,6 +108,9 @@ def test_pynbody_opens_snapshot(sedov_snapshot):
     ("sphere", ["integrator.kind=heun", "viscosity.balsara=true"]),
     ("evrard", ["initial.n=800", "gravity.criterion=relative"]),
     ("box", ["initial.n=8", "hydro.n_neigh=30", "hydro.h_method=iterative", "run.t_end=10"]),
+    # block time steps: a step is a cycle; the neighbour-step limiter wakes particles
+    ("sedov", ["initial.n=12", "integrator.block_levels=4", "run.t_end=1"]),
+    ("evrard", ["initial.n=800", "integrator.block_levels=3"]),
 ])
 def test_restart_is_bitwise(tmp_path, name, sets):
     """40 steps straight = 20 steps, checkpoint, restart, 20 more."""

@@ -11,6 +11,7 @@ from conftest import by_id
     ("box", ["initial.n=16"]),  # periodic hydro
     ("evrard", ["initial.n=2000"]),  # gravity + hydro, Balsara
     ("noh", ["initial.n=3000"]),  # reconstruction + conductivity
+    ("evrard", ["initial.n=2000", "integrator.block_levels=3"]),  # active subsets
 ])
 def test_threads_give_the_same_bits(run, scene, sets):
     assert numba.config.NUMBA_NUM_THREADS >= 2, "the test machine has two cores"

@@ -82,7 +82,8 @@ def test_exact_kth_neighbour(kind, periodic, k):
     for scale in (0.5, 1.3):
         d2 = np.empty(n)
         assert group_kth_distance(pos, 0, n, k, scale * d, t.start, t.end, t.next, t.leaf,
-                                  t.box_lo, t.box_hi, period, d2, np.empty(20000, np.int64)) == 0
+                                  t.box_lo, t.box_hi, period, d2, np.empty(20000, np.int64),
+                                  None) == 0
         assert np.array_equal(d2, d)
 
 
@@ -107,7 +108,7 @@ def test_neighbour_lists_complete_and_reciprocal(kind):
     off = np.empty(n + 1, np.int64)
     idx = np.empty(n * n, np.int64)
     m = group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
-                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64))
+                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64), None)
     assert m > 0
     dist = brute_dist(pos, np.zeros(3))
     want = dist < (h[:, None] + h[None, :])
@@ -153,12 +154,13 @@ def test_threaded_searches_equal_serial(kind):
     args = (t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3))
     off1 = np.empty(n + 1, np.int64)
     idx1 = np.empty(n * n, np.int64)
-    m1 = group_neighbour_lists(pos, h, 0, n, 2.0, *args, off1, idx1, np.empty(n, np.int64))
+    m1 = group_neighbour_lists(pos, h, 0, n, 2.0, *args, off1, idx1, np.empty(n, np.int64),
+                               None)
     off2 = np.empty(n + 1, np.int64)
     idx2 = np.empty(m1 // 4, np.int64)  # far too small: the loop below must grow it
     grown = 0
     while (m2 := group_neighbour_lists_threaded(16, pos, h, 0, n, 2.0, *args, off2, idx2,
-                                                np.empty(n, np.int64))) == -1:
+                                                np.empty(n, np.int64), None)) == -1:
         idx2 = np.empty(2 * idx2.size, np.int64)
         grown += 1
     assert grown >= 2 and m2 == m1
@@ -166,7 +168,8 @@ def test_threaded_searches_equal_serial(kind):
     guess = 2.0 * h
     d1, d2 = np.empty(n), np.empty(n)
     kargs = (t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, np.zeros(3))
-    assert group_kth_distance(pos, 0, n, 20, guess, *kargs, d1, np.empty(n, np.int64)) == 0
+    assert group_kth_distance(pos, 0, n, 20, guess, *kargs, d1, np.empty(n, np.int64),
+                              None) == 0
     assert group_kth_distance_threaded(16, pos, 0, n, 20, guess, *kargs, d2,
-                                       np.empty(n, np.int64)) == 0
+                                       np.empty(n, np.int64), None) == 0
     assert np.array_equal(d1, d2)

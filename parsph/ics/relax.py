@@ -50,6 +50,8 @@ def relaxation_scene(source: dict, initial: dict, K: float, n_index: float,
     raw["eos"] = {"kind": "polytropic", "K": K, "gamma": 1.0 + 1.0 / n_index}
     raw["initial"] = dict(initial, kind="polytrope", relax=0.0)
     raw.setdefault("domain", {}).pop("rebalance", None)
+    # the damping acts on synchronised velocities after each step: global steps
+    raw.get("integrator", {}).pop("block_levels", None)
     return raw
 
 

@@ -131,3 +131,11 @@ class Halo:
             got = self.domain.alltoallv(view[order], self.send_counts, self.recv_counts)
             out[name] = got.view(arr.dtype)
         return out
+
+    def reduce_min(self, ghost_values: np.ndarray, own_values: np.ndarray) -> None:
+        """The reverse of :meth:`send` (collective): each rank returns the values it
+        holds for its ghost rows (in ghost order) to their owners, which keep the
+        smallest: own_values[r] = min(own_values[r], every ghost copy's value)."""
+        got = self.domain.alltoallv(ghost_values, self.recv_counts, self.send_counts)
+        order = np.concatenate(self.lists) if self.lists else np.empty(0, np.int64)
+        np.minimum.at(own_values, order, got)

@@ -154,7 +154,8 @@ class SPHDensity(Effect):
         self.norm = kernel_norm(self.kernel, dim)
         self.support = SUPPORT[self.kernel]
         visc = scene.viscosity
-        self.divcurl = visc is not None and visc.balsara
+        # block time steps drift rho and h of the inactive particles with div v
+        self.divcurl = (visc is not None and visc.balsara) or scene.integrator.block_levels > 0
         self.gradient = visc is not None and visc.reconstruct
         extra = (("divv", "curlv") if self.divcurl else ()) + (("gradv",) if self.gradient else ())
         self.fields = ("rho",) + extra
@@ -167,7 +168,8 @@ class SPHDensity(Effect):
         return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
-        from parsph.tree.search import group_neighbour_lists, group_neighbour_lists_threaded
+        from parsph.tree.search import (compact_lists, group_neighbour_lists,
+                                        group_neighbour_lists_threaded)
 
         s, tree = ctx.store, ctx.tree
         h = s["h"]
@@ -182,7 +184,7 @@ class SPHDensity(Effect):
             m = ctx.run_kernel(group_neighbour_lists, group_neighbour_lists_threaded, s["pos"], h,
                                lo, hi, self.support, tree.start, tree.end, tree.next, tree.leaf,
                                tree.box_lo, tree.box_hi, tree.hmax, ctx.period, off,
-                               ctx.nbr_buffer, ctx.cand_buffer)
+                               ctx.nbr_buffer, ctx.cand_buffer, ctx.active_mask)
             if m >= 0:
                 break
             if m == -1:
@@ -190,19 +192,23 @@ class SPHDensity(Effect):
             else:
                 ctx.grow_candidates()
         ctx.nbr_off, ctx.nbr_idx = off, ctx.nbr_buffer[:m]
+        if ctx.active is not None:  # block steps: the lists of the active particles alone
+            ctx.nbr_off, ctx.nbr_idx = compact_lists(off, ctx.nbr_buffer, ctx.active)
+            m = ctx.nbr_idx.size
         ctx.pairs = m
-        ctx.cost += np.diff(off)  # the load-balance weight of each own particle
+        # the load-balance weight of each own particle
+        ctx.cost[ctx.targets - ctx.lo] += np.diff(ctx.nbr_off)
 
     def density(self, ctx) -> None:
         s = ctx.store
         own = ctx.own
         vel = ctx.vel if self.divcurl or self.gradient else None
-        divv = s["divv"][own] if self.divcurl else None
-        curlv = s["curlv"][own] if self.divcurl else None
-        gradv = s["gradv"][own] if self.gradient else None
+        divv = ctx.out("divv") if self.divcurl else None
+        curlv = ctx.out("curlv") if self.divcurl else None
+        gradv = ctx.out("gradv") if self.gradient else None
         ctx.run_kernel(density_sum, density_sum_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
                        s["pos"], s["mass"], s["h"], ctx.period, self.scene.domain.dim, self.norm,
-                       self.kernel, vel, s["rho"][own], divv, curlv, gradv)
+                       self.kernel, vel, ctx.out("rho"), divv, curlv, gradv)
 
 
 def _check_support(scene, period, reach: float) -> None:

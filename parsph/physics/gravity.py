@@ -252,20 +252,19 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
 
 
 @njit(cache=True, error_model="numpy")
-def _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q, quadrupole, soft, eps,
-               G, x, y, z, hh, ax, ay, az, ph, acc, phi):
-    """Add the interaction list (nodes, then particles) to particles a..b-1.
+def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, quadrupole, soft,
+               eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi):
+    """Add the interaction list (nodes, then particles) to particles lanes[:ng].
 
     The loops run over the group's particles innermost, each with its own
     accumulator: every particle still sums its terms in list order (the bits of
     a particle-by-particle loop), while the independent particles fill the
     vector lanes."""
-    ng = b - a
     for k in range(ng):
-        x[k] = pos[a + k, 0]
-        y[k] = pos[a + k, 1]
-        z[k] = pos[a + k, 2]
-        hh[k] = hg[a + k]
+        x[k] = pos[lanes[k], 0]
+        y[k] = pos[lanes[k], 1]
+        z[k] = pos[lanes[k], 2]
+        hh[k] = hg[lanes[k]]
         ax[k] = 0.0
         ay[k] = 0.0
         az[k] = 0.0
@@ -288,14 +287,14 @@ def _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q, quadru
         if soft == KERNEL:
             for k in range(ng):
                 fx, fy, fz, fp = _kernel_pair(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj, G)
-                other = a + k != j  # a select, not a branch: the loop stays vectorised
+                other = lanes[k] != j  # a select, not a branch: the loop stays vectorised
                 ax[k] += fx if other else 0.0
                 ay[k] += fy if other else 0.0
                 az[k] += fz if other else 0.0
                 ph[k] += fp if other else 0.0
         else:
             for k in range(ng):
-                if a + k != j:
+                if lanes[k] != j:
                     fx, fy, fz, fp = _pair(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj, soft,
                                            eps, G)
                     ax[k] += fx
@@ -303,16 +302,16 @@ def _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q, quadru
                     az[k] += fz
                     ph[k] += fp
     for k in range(ng):
-        acc[a + k, 0] += ax[k]
-        acc[a + k, 1] += ay[k]
-        acc[a + k, 2] += az[k]
-        phi[a + k] = ph[k]
+        acc[lanes[k], 0] += ax[k]
+        acc[lanes[k], 1] += ay[k]
+        acc[lanes[k], 2] += az[k]
+        phi[lanes[k]] = ph[k]
 
 
 @njit(cache=True, error_model="numpy")  # no zero-division checks: they block SIMD
 def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, hbox_hi, M, com,
                  Q, size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
-                 inter):
+                 inter, active):
     """Accelerations (added to acc[i]) and potentials phi[i] of the particles
     of ``groups`` (rows of particle ranges first, last; aold: last |a_grav| per
     particle, for the relative criterion);
@@ -328,13 +327,13 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, 
     of opened leaves, in walk order) that each particle of the group sums."""
     return _walk_range(0, groups.shape[0], pos, mass, hg, groups, start, end, nxt, leaf, pruned,
                        hbox_lo, hbox_hi, M, com, Q, size, theta, criterion, alpha, aold,
-                       quadrupole, soft, eps, G, acc, phi, inter)
+                       quadrupole, soft, eps, G, acc, phi, inter, active)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo,
                           hbox_hi, M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft,
-                          eps, G, acc, phi, inter):
+                          eps, G, acc, phi, inter, active):
     """:func:`tree_gravity` with the groups cut into ``chunks`` consecutive runs
     that numba threads walk at once: a group writes only its own particles and
     sums exactly as in the serial walk, so every thread count gives the same bits."""
@@ -344,14 +343,14 @@ def tree_gravity_threaded(chunks, pos, mass, hg, groups, start, end, nxt, leaf, 
         missing[c] = _walk_range(c * ng // chunks, (c + 1) * ng // chunks, pos, mass, hg, groups,
                                  start, end, nxt, leaf, pruned, hbox_lo, hbox_hi, M, com, Q, size,
                                  theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc,
-                                 phi, inter)
+                                 phi, inter, active)
     return missing.sum()
 
 
 @njit(cache=True, error_model="numpy")
 def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, hbox_hi,
                 M, com, Q, size, theta, criterion, alpha, aold, quadrupole, soft, eps, G, acc, phi,
-                inter):
+                inter, active):
     """The walks and sums of groups g0..g1-1 (see :func:`tree_gravity`), with
     their own scratch arrays."""
     nn = start.size
@@ -368,14 +367,22 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
     glo = np.empty((1, 3))
     ghi = np.empty((1, 3))
     missing = 0
+    lanes = np.empty(biggest, np.int64)
     for g in range(g0, g1):
-        a, b = groups[g, 0], groups[g, 1]
+        # the group's particles to sum for: all, or (block steps) the active ones,
+        # whose box alone sets the walk
+        ng = 0
+        for i in range(groups[g, 0], groups[g, 1]):
+            if active is None or active[i]:
+                lanes[ng] = i
+                ng += 1
         amin = np.inf
         hgroup = 0.0
         for k in range(3):
             glo[0, k] = np.inf
             ghi[0, k] = -np.inf
-        for i in range(a, b):
+        for c in range(ng):
+            i = lanes[c]
             amin = min(amin, aold[i])
             hgroup = max(hgroup, hg[i])
             for k in range(3):
@@ -411,10 +418,10 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
                 node = nxt[node]
             else:
                 node += 1
-        _sum_group(pos, mass, hg, a, b, nodes, nnod, parts, npart, com, M, Q,
+        _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q,
                    quadrupole, soft, eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi)
-        for i in range(a, b):
-            inter[i] = nnod + npart
+        for c in range(ng):
+            inter[lanes[c]] = nnod + npart
     return missing
 
 
@@ -458,7 +465,9 @@ class SelfGravity(Effect):
         self.p = p = scene.gravity
         self.name = f"gravity.{p.method}"
         self.soft = SOFTENING_CODES[p.softening]
-        self.fields = ("phi", "agrav")
+        # block time steps: each particle's m v . a_grav at its last step boundary
+        self.block = scene.integrator.block_levels > 0
+        self.fields = ("phi", "agrav") + (("wgrav",) if self.block else ())
         self.writes = {"gravity": ("phi", "agrav")}
         self.accumulates = ("acc",)
         self.omega_int = 0.0
@@ -485,8 +494,9 @@ class SelfGravity(Effect):
         inter = np.zeros(n, np.int64)
         if p.method == "direct":
             allpos, allmass, allhg, first = ctx.gather_all(pos, mass, hg)
-            direct_gravity(allpos, allmass, allhg, np.arange(first, first + n), self.soft,
-                           p.epsilon, p.G, ag, phi)
+            targets = first + (np.arange(n) if ctx.active is None else ctx.active)
+            ag, phi, inter = ag[:targets.size], phi[:targets.size], inter[:targets.size]
+            direct_gravity(allpos, allmass, allhg, targets, self.soft, p.epsilon, p.G, ag, phi)
             inter[:] = allmass.size
         else:
             crit = GEOMETRIC if p.criterion == "geometric" else RELATIVE
@@ -497,22 +507,28 @@ class SelfGravity(Effect):
                 aold = np.sqrt(np.einsum("ij,ij->i", ag, ag))
                 ag[:] = 0.0
             self._walk(ctx, pos, mass, hg, aold, p.theta, crit, ag, phi, inter)
-        s["phi"][own] = phi
-        s["agrav"][own] = ag
-        s["acc"][own] += ag
-        ctx.cost += inter
+            if ctx.active is not None:  # block steps: the walked groups' active rows
+                ag, phi, inter = ag[ctx.active], phi[ctx.active], inter[ctx.active]
+        ctx.out("phi")[:] = phi
+        ctx.out("agrav")[:] = ag
+        ctx.out("acc")[:] += ag
+        ctx.cost[ctx.targets - ctx.lo] += inter
 
     def _walk(self, ctx, pos, mass, hg, aold, theta, crit, ag, phi, inter) -> None:
         p = self.p
         t = ctx.essential_tree(pos, mass, hg, aold, (theta, crit, p.alpha, p.G,
                                                      self.soft == KERNEL))
         n = pos.shape[0]
+        groups = t.groups
+        if ctx.active_mask is not None:  # block steps: walk only groups with active particles
+            c = np.concatenate(([0], np.cumsum(ctx.active_mask)))
+            groups = np.ascontiguousarray(groups[c[groups[:, 1]] > c[groups[:, 0]]])
         acc = np.zeros((t.pos.shape[0], 3))
         pot = np.zeros(t.pos.shape[0])
         cnt = np.zeros(t.pos.shape[0], np.int64)
-        args = (t.pos, t.mass, t.hg, t.groups, t.start, t.end, t.next, t.leaf, t.pruned,
+        args = (t.pos, t.mass, t.hg, groups, t.start, t.end, t.next, t.leaf, t.pruned,
                 t.hbox_lo, t.hbox_hi, t.M, t.com, t.Q, t.size, theta, crit, p.alpha, aold,
-                p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt)
+                p.quadrupole, self.soft, p.epsilon, p.G, acc, pot, cnt, ctx.active_mask)
         missing = ctx.run_kernel(tree_gravity, tree_gravity_threaded, *args)
         if missing:
             raise AssertionError(f"{missing} gravity walks needed tree nodes that were not "
@@ -533,19 +549,29 @@ class SelfGravity(Effect):
             dt = np.where(a > 0, np.sqrt(eps / a), np.inf)
         return self.scene.integrator.force_factor * dt
 
-    def _work(self, ctx) -> float:
-        s, own = ctx.store, ctx.own
-        return float(np.sum(s["mass"][own] * np.einsum("ij,ij->i", s["vel"][own],
-                                                        s["agrav"][own])))
+    def _work(self, ctx, rows=None) -> np.ndarray:
+        """m v . a_grav of the own particles (or of the own rows ``rows``)."""
+        s = ctx.store
+        rows = ctx.own if rows is None else ctx.lo + rows
+        return s["mass"][rows] * np.einsum("ij,ij->i", s["vel"][rows], s["agrav"][rows])
 
     def start(self, ctx) -> None:
         """Omega_int(0) = Omega(0) (this rank's share; the diagnostics sum the ranks)."""
         self.omega_int = self.energies(ctx)["potential"]
-        self.work_prev = self._work(ctx)
+        work = self._work(ctx)
+        self.work_prev = float(np.sum(work))
+        if self.block:
+            ctx.store["wgrav"][ctx.own] = work
+
+    def after_particle_steps(self, ctx, rows, dt) -> None:
+        """The trapezoid rule per particle over each step that ended."""
+        work = self._work(ctx, rows)
+        self.omega_int -= float(np.sum(0.5 * dt * (ctx.store["wgrav"][ctx.lo + rows] + work)))
+        ctx.store["wgrav"][ctx.lo + rows] = work
 
     def after_step(self, ctx, dt: float) -> None:
         """Advance the time-integrated Omega by the trapezoid rule in time."""
-        work = self._work(ctx)
+        work = float(np.sum(self._work(ctx)))
         self.omega_int -= 0.5 * dt * (self.work_prev + work)
         self.work_prev = work
 

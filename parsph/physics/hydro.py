@@ -131,12 +131,12 @@ class PressureForce(Effect):
 
     def force(self, ctx) -> None:
         s, own = ctx.store, ctx.own
-        du = s["du"][own] if self.energy else None
-        mumax = s["mumax"][own] if ctx.viscosity is not None else None
+        du = ctx.out("du") if self.energy else None
+        mumax = ctx.out("mumax") if ctx.viscosity is not None else None
         ctx.run_kernel(hydro_force, hydro_force_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
                        s["pos"], ctx.vel, s["mass"], s["h"], s["rho"], s["prho2"], s["cs"],
                        ctx.period, self.scene.domain.dim, ctx.norm, ctx.kernel, ctx.viscosity,
-                       s[ctx.balsara] if ctx.balsara else None, s["acc"][own], du, mumax,
+                       s[ctx.balsara] if ctx.balsara else None, ctx.out("acc"), du, mumax,
                        ctx.conductivity, ctx.u if ctx.conductivity is not None else None,
                        s["P"] if ctx.conductivity is not None else None,
                        s[ctx.reconstruct[0]] if ctx.reconstruct else None,

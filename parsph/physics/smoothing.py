@@ -29,14 +29,14 @@ def kth_distances(pos, lo, hi, kk, tree, period, guess: np.ndarray | None, ctx) 
     With ``guess`` (radii near the answer: last step's support) one gather per
     tree group serves its particles, which is exact and much cheaper than the
     heap search used without it."""
-    d = np.empty(hi - lo)
+    d = np.zeros(hi - lo)  # block steps: rows of groups without active particles stay 0
     if guess is None:
         kth_neighbour_distance(pos, np.arange(lo, hi), kk, tree.start, tree.end, tree.next,
                                tree.leaf, tree.box_lo, tree.box_hi, period, d)
     else:
         while ctx.run_kernel(group_kth_distance, group_kth_distance_threaded, pos, lo, hi, kk,
                              guess, tree.start, tree.end, tree.next, tree.leaf, tree.box_lo,
-                             tree.box_hi, period, d, ctx.cand_buffer) < 0:
+                             tree.box_hi, period, d, ctx.cand_buffer, ctx.active_mask) < 0:
             ctx.grow_candidates()
     return d
 
@@ -93,13 +93,15 @@ class SmoothingLength(Effect):
         if self.method == "exact" or not ctx.evaluated:
             guess = 2.1 * s["h"][own] / self.h_factor if ctx.evaluated else None
             d = self._settled_distances(ctx, kk, guess)
+            if ctx.active is not None:
+                d = d[ctx.active]
             h = np.maximum(0.5 * self.h_factor * d, self.h_min)
         else:
             radius = 2.0 * s["h"][own] / self.h_factor
             if ctx.distributed:
                 ctx.enter_halo(radius)
             s, own = ctx.store, ctx.own
-            h = iterative_h(s["pos"], ctx.targets, s["h"][own], self.n_neigh,
+            h = iterative_h(s["pos"], ctx.targets, s["h"][ctx.targets], self.n_neigh,
                             self.scene.domain.dim, ctx.tree, ctx.period, self.h_factor,
                             self.h_min)
         # degenerate sets: coincident particles have d_NN = 0, and a lone particle has
@@ -108,7 +110,7 @@ class SmoothingLength(Effect):
             h[:] = max(ctx.length_scale, self.h_min)
         else:
             np.maximum(h, H_FLOOR * ctx.length_scale, out=h)
-        ctx.store["h"][ctx.own] = h
+        ctx.out("h")[:] = h
 
     def _settled_distances(self, ctx, kk, guess):
         """Exact k-th-neighbour distances of the own particles. On several ranks,

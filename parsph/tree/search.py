@@ -271,16 +271,54 @@ def _distances2(pos, i, cpos, nc, period, d2):
         d2[c] = dx * dx + dy * dy + dz * dz
 
 
+@njit(cache=True, inline="always")
+def _any_active(active, a, b):
+    for i in range(a, b):
+        if active[i]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def compact_lists(off, idx, rows):
+    """The CSR lists of ``rows`` alone (rows index ``off``), in that order."""
+    out_off = np.empty(rows.size + 1, np.int64)
+    m = 0
+    for t in range(rows.size):
+        out_off[t] = m
+        m += off[rows[t] + 1] - off[rows[t]]
+    out_off[rows.size] = m
+    out_idx = np.empty(m, np.int64)
+    for t in range(rows.size):
+        a = off[rows[t]]
+        n = off[rows[t] + 1] - a
+        out_idx[out_off[t]:out_off[t] + n] = idx[a:a + n]
+    return out_off, out_idx
+
+
+@njit(cache=True)
+def list_minimum(off, idx, values):
+    """out[t] = the smallest values[j] over the list off[t]:off[t + 1] of target t."""
+    out = np.empty(off.size - 1, values.dtype)
+    for t in range(off.size - 1):
+        m = 4611686018427387904  # 2^62 for an empty list (lists hold the target itself)
+        for n in range(off[t], off[t + 1]):
+            m = min(m, values[idx[n]])
+        out[t] = m
+    return out
+
+
 @njit(cache=True)
 def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
-                          period, off, idx, cand):
+                          period, off, idx, cand, active):
     """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2,
     for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
     candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
-    ``cand`` is full (the caller grows that buffer and calls again)."""
+    ``cand`` is full (the caller grows that buffer and calls again). active: None, or a
+    flag per target: groups without a flagged target get empty lists (block time steps)."""
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
-                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand)
+                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active)
     if m >= 0:
         off[hi - lo] = m
     return m
@@ -288,7 +326,7 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
 
 @njit(cache=True, parallel=True)
 def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, nxt, leaf, box_lo,
-                                   box_hi, hmax, period, off, idx, cand):
+                                   box_hi, hmax, period, off, idx, cand, active):
     """:func:`group_neighbour_lists` with the groups cut into ``chunks`` runs that
     numba threads serve at once, each into its own share of ``idx`` (in proportion
     to its particles); the shares are then closed up in order, so the lists are
@@ -308,7 +346,8 @@ def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, 
     for c in prange(chunks):
         stop[c] = _lists_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, h, lo,
                                    hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
-                                   period, off, idx, share[c], share[c + 1], np.empty_like(cand))
+                                   period, off, idx, share[c], share[c + 1], np.empty_like(cand),
+                                   active)
     for c in range(chunks):
         if stop[c] < 0:
             return stop[c]
@@ -326,7 +365,7 @@ def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, 
 
 @njit(cache=True)
 def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf, box_lo, box_hi,
-                     hmax, period, off, idx, m, cap, cand):
+                     hmax, period, off, idx, m, cap, cand, active):
     """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
     where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
     cpos = np.empty((3, cand.size))
@@ -336,6 +375,10 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
+        if active is not None and not _any_active(active, a - lo, b - lo):
+            for i in range(a, b):
+                off[i - lo] = m
+            continue
         nc = _gather(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf, box_lo, box_hi,
                      period, cand)
         if nc < 0:
@@ -345,6 +388,8 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             ch[c] = h[cand[c]]
         for i in range(a, b):
             off[i - lo] = m
+            if active is not None and not active[i - lo]:
+                continue
             hi_ = h[i]
             _distances2(pos, i, cpos, nc, period, d2)
             if m + nc > cap:
@@ -359,23 +404,24 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
 
 @njit(cache=True)
 def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box_hi, period,
-                       out, cand):
+                       out, cand, active):
     """Exact k-th-neighbour distances of targets lo..hi-1 from radius guesses
     (last step's kernel supports): one gather per leaf with the largest guess;
     a particle with fewer than k candidates inside its own guess falls back to
     the single-particle search. Returns -2 if ``cand`` is too small (k clamped
-    by the caller as in :func:`kth_neighbour_distance`)."""
+    by the caller as in :func:`kth_neighbour_distance`). active: None, or a flag per
+    target: groups without a flagged target are skipped (out keeps its values)."""
     if k > pos.shape[0] - 1:
         out[:] = np.inf
         return 0
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     return _kth_of_groups(groups, 0, groups.size, pos, lo, hi, k, guess, start, end, nxt, leaf,
-                          box_lo, box_hi, period, out, cand)
+                          box_lo, box_hi, period, out, cand, active)
 
 
 @njit(cache=True, parallel=True)
 def group_kth_distance_threaded(chunks, pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo,
-                                box_hi, period, out, cand):
+                                box_hi, period, out, cand, active):
     """:func:`group_kth_distance` with the groups cut into ``chunks`` runs that numba
     threads serve at once (each particle's answer is its own: the same bits)."""
     if k > pos.shape[0] - 1:
@@ -387,13 +433,13 @@ def group_kth_distance_threaded(chunks, pos, lo, hi, k, guess, start, end, nxt, 
     for c in prange(chunks):
         status[c] = _kth_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, lo, hi,
                                    k, guess, start, end, nxt, leaf, box_lo, box_hi, period, out,
-                                   np.empty_like(cand))
+                                   np.empty_like(cand), active)
     return status.min()
 
 
 @njit(cache=True)
 def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf, box_lo, box_hi,
-                   period, out, cand):
+                   period, out, cand, active):
     """The k-th distances of the targets in groups g0..g1-1; 0, or -2 if ``cand`` is full."""
     buf = np.empty(cand.size)
     cpos = np.empty((3, cand.size))
@@ -404,19 +450,24 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
+        if active is not None and not _any_active(active, a - lo, b - lo):
+            continue
         if kk <= 0:
             for i in range(a, b):
                 out[i - lo] = 0.0
             continue
         rg = 0.0
         for i in range(a, b):
-            rg = max(rg, guess[i - lo])
+            if active is None or active[i - lo]:
+                rg = max(rg, guess[i - lo])
         nc = _gather(gnode, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf, box_lo, box_hi,
                      period, cand)
         if nc < 0:
             return -2
         _copy_coordinates(pos, cand, nc, cpos)
         for i in range(a, b):
+            if active is not None and not active[i - lo]:
+                continue
             r2 = guess[i - lo] * guess[i - lo]
             _distances2(pos, i, cpos, nc, period, d2)
             m = 0

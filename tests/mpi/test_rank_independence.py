@@ -31,6 +31,11 @@ CASES = {
                                  "viscosity.reconstruct=false"]),
     # the catalogue scene: the velocity gradients reach the ghosts with the refresh
     "noh_reconstruct": ("noh", ["initial.n=3000", "run.max_steps=20"]),
+    # block time steps (a step is a cycle): active subsets, ghost step lengths, and
+    # wake-ups of particles on other ranks (sedov)
+    "evrard_block": ("evrard", ["initial.n=2000", "run.max_steps=3",
+                                "integrator.block_levels=4"]),
+    "sedov_block": ("sedov", ["initial.n=14", "run.max_steps=2", "integrator.block_levels=5"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
     "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",

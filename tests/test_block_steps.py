@@ -1,0 +1,132 @@
+"""Block (power-of-two) time steps: the timeline arithmetic, evaluations of an
+active subset, the Saitoh-Makino wake-ups, accuracy against global steps and
+second-order convergence. Rank independence is in tests/mpi, restarts in test_io,
+threads in test_threads."""
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsph.engine import Simulation
+from parsph.errors import SceneError
+from parsph.integrate.block import TICKS, floor_pow2, level_lengths, lowest_bit
+from parsph.io.diagnostics import conserved
+from parsph.scene import load_scene
+
+
+def test_level_lengths_are_the_longest_powers_of_two_that_fit():
+    cycle = 3.0
+    dt = np.array([5.0, 3.0, 2.9999, 1.5, 1.4, 0.75, 3.0 / 2 ** 39, 1e-300, np.inf])
+    L = level_lengths(dt, cycle)
+    steps = L * (cycle / TICKS)
+    assert np.all(steps[:-2] <= dt[:-2])
+    assert np.all(L[:7] == TICKS >> np.array([0, 0, 1, 1, 2, 2, 39]))
+    assert L[7] == TICKS >> 40 and L[8] == TICKS  # clipped at the deepest level / the cycle
+    assert np.all((L & (L - 1)) == 0)
+
+
+def test_floor_pow2_and_lowest_bit():
+    n = np.array([1, 2, 3, 4, 7, 8, 9, 4 * (TICKS >> 3) - 1])
+    assert floor_pow2(n).tolist() == [1, 2, 2, 4, 4, 8, 8, TICKS >> 2]
+    assert lowest_bit(0) == TICKS and lowest_bit(12) == 4 and lowest_bit(TICKS >> 1) == TICKS >> 1
+
+
+def test_block_steps_need_leapfrog():
+    with pytest.raises(SceneError, match="block_levels = 3 needs kind = 'leapfrog'"):
+        load_scene("sphere", ["integrator.kind=heun", "integrator.block_levels=3"])
+
+
+def _initialised(name, sets, tmp_path):
+    sim = Simulation(load_scene(name, sets + ["run.snapshots=false", "run.output_every=0"]),
+                     comm=MPI.COMM_SELF, out_dir=tmp_path, quiet=True)
+    sim.initialise()
+    return sim
+
+
+FIELDS = ("h", "rho", "acc", "du", "mumax", "divv")
+
+
+@pytest.mark.parametrize("name,sets", [
+    ("sedov", ["initial.n=12"]),
+    ("sod3d", ["viscosity.balsara=true"]),
+])
+def test_subset_evaluation_equals_full_on_its_rows(name, sets, tmp_path):
+    """Evaluated for a random subset, hydro gives the active rows the bits of the
+    full evaluation at the same state and leaves every other row alone."""
+    sim = _initialised(name, sets + ["integrator.block_levels=3"], tmp_path)
+    s = sim.store
+    args = (s["vel"], s["u"])
+    sim.evaluate(*args)  # the first evaluation finds h without a guess: other round-off
+    before = {f: s[f].copy() for f in FIELDS if f in s}
+    sim.evaluate(*args)
+    full = {f: s[f].copy() for f in before}
+    active = np.flatnonzero(np.random.default_rng(1).random(s.n) < 0.3)
+    for f, v in before.items():
+        s[f] = v
+    sim.evaluate(*args, active=active)
+    rest = np.setdiff1d(np.arange(s.n), active)
+    for f in before:
+        assert np.array_equal(s[f][active], full[f][active]), f
+        assert np.array_equal(s[f][rest], before[f][rest]), f
+    every = np.arange(s.n)  # an explicit full subset is the full evaluation
+    sim.evaluate(*args, active=every)
+    for f in before:
+        assert np.array_equal(s[f], full[f]), f
+
+
+def test_subset_gravity_within_the_force_error(tmp_path):
+    """Gravity walks for active particles alone open the tree from their own box:
+    different lists, the same forces to well within the tree's error."""
+    sim = _initialised("evrard", ["initial.n=2000", "integrator.block_levels=3"], tmp_path)
+    s = sim.store
+    args = (s["vel"], s["u"])
+    sim.evaluate(*args)
+    full = s["agrav"].copy()
+    active = np.flatnonzero(np.random.default_rng(2).random(s.n) < 0.2)
+    sim.evaluate(*args, active=active)
+    diff = np.linalg.norm(s["agrav"][active] - full[active], axis=1)
+    rel = np.sqrt(np.mean(diff ** 2) / np.mean(np.sum(full[active] ** 2, axis=1)))
+    assert 0 < rel < 2e-3, rel
+
+
+def _run_to(name, sets, tmp_path):
+    sim = _initialised(name, sets, tmp_path)
+    e0 = conserved(sim)
+    updates = substeps = woken = 0
+    while sim.t < sim.scene.run.t_end * (1 - 1e-12):
+        sim.step()
+        it = sim.integrator
+        updates += getattr(it, "updates", sim.store.n)
+        substeps += getattr(it, "substeps", 1)
+        woken += getattr(it, "woken", 0)
+    return sim, e0, conserved(sim), updates, substeps, woken
+
+
+def test_sedov_blast_with_block_steps(tmp_path):
+    """A blast in cold gas spans five levels: the limiter wakes the particles the shock
+    reaches; the shock radius and energy stay those of global steps at a fraction of
+    the particle updates."""
+    from parsph.analysis.errors import sedov_radius_error
+
+    sets = ["initial.n=16", "run.t_end=0.03"]
+    glob = _run_to("sedov", sets, tmp_path / "global")
+    block = _run_to("sedov", sets + ["integrator.block_levels=5"], tmp_path / "block")
+    for sim, e0, e1, *_ in (glob, block):
+        s = sim.store
+        err = sedov_radius_error(s["pos"], s["vel"], s["mass"], sim.t, 1.0, 1.0, 5 / 3)
+        assert abs(err) < 0.04, err
+        assert abs(e1["E_tot"] - e0["E_tot"]) < 2e-3 * abs(e0["E_tot"])
+    updates, woken = block[3], block[5]
+    assert woken > 100
+    assert updates < 0.3 * glob[3], (updates, glob[3])
+
+
+def test_second_order_in_the_step_factors(tmp_path):
+    """Evrard (gravity + hydro, three levels): halving the Courant and force factors
+    cuts the energy error (time-integrated potential) at least threefold."""
+    errs = []
+    for c in (0.3, 0.15):
+        sets = ["initial.n=1000", "run.t_end=0.6", "integrator.block_levels=3",
+                f"integrator.courant={c}", f"integrator.force_factor={c}"]
+        _, e0, e1, *_ = _run_to("evrard", sets, tmp_path / str(c))
+        errs.append(abs(e1["E_tot_int"] - e0["E_tot_int"]) / abs(e0["E_tot_int"]))
+    assert errs[1] < errs[0] / 3, errs
