@@ -367,3 +367,68 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
           f"ceiling ({r2 / (2 * r1):.1%} of 2x one rank)")
     _write_json(json_path, result)
     return result
+
+
+def _run_to_end(scene, comm) -> dict:
+    """Wall time of one run from t = 0 to the scene's t_end (the first evaluation and
+    its compile excluded), its particle updates and its energy error."""
+    from parsph.engine import Simulation
+    from parsph.io.diagnostics import conserved
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sim = Simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
+        sim.initialise()
+        e0 = conserved(sim)
+        updates = evaluations = woken = 0
+        sim.domain.barrier()
+        t0 = time.perf_counter()
+        rp = scene.run
+        while sim.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and
+                                                      sim.step_count >= rp.max_steps):
+            sim.step()
+            it = sim.integrator
+            updates += getattr(it, "updates", sim.store.n)
+            evaluations += getattr(it, "substeps", 1)
+            woken += getattr(it, "woken", 0)
+        sim.domain.barrier()
+        wall = time.perf_counter() - t0
+        e1 = conserved(sim)
+        sim.output.close(final_snapshot=False)
+    dom = sim.domain
+    return {"wall_seconds": wall, "steps": sim.step_count, "force_evaluations": evaluations,
+            "particle_updates": int(dom.sum(updates)), "woken": int(dom.sum(woken)),
+            "energy_error": _energy_error(e0, e1, scene.gravity is not None),
+            "phases_seconds": {k: v for k, v in sim.timers.total.items() if v > 0}}
+
+
+def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: str | None, comm,
+                sets: list[str] | None = None) -> dict:
+    """The same scene to the same t_end with one global step and with block time steps
+    of ``levels`` levels: wall time, force evaluations, particle updates, energy error."""
+    from parsph.scene import load_scene
+
+    base = (sets or []) + ["run.snapshots=false", "run.output_every=0"] + \
+        ([f"run.t_end={t_end}"] if t_end else [])
+    runs = {}
+    for label, lv in (("warm-up", levels), ("global", 0), ("block", levels)):
+        extra = ["run.max_steps=1"] if label == "warm-up" else []  # compiles the block kernels
+        runs[label] = _run_to_end(load_scene(scene_name, base + extra +
+                                             [f"integrator.block_levels={lv}"]), comm)
+    g, b = runs["global"], runs["block"]
+    result = {"case": "block", "scene": scene_name, "levels": levels, "sets": base,
+              "ranks": comm.Get_size(), "global": g, "block": b,
+              "speedup": g["wall_seconds"] / b["wall_seconds"],
+              "update_ratio": g["particle_updates"] / b["particle_updates"],
+              "energy_error_ratio": b["energy_error"] / max(g["energy_error"], 1e-300)}
+    if comm.Get_rank() == 0:
+        print(f"bench block: {scene_name} to t = {load_scene(scene_name, base).run.t_end:g}, "
+              f"{levels} levels, {comm.Get_size()} rank(s)")
+        for label, r in (("global", g), ("block", b)):
+            print(f"  {label:<7}{r['wall_seconds']:9.2f} s  {r['steps']:6d} steps "
+                  f"{r['force_evaluations']:6d} evaluations {r['particle_updates']:12,d} updates"
+                  f"  energy error {r['energy_error']:.2e}" +
+                  (f"  woken {r['woken']:,}" if label == "block" else ""))
+        print(f"  block steps: {result['speedup']:.2f}x faster, {result['update_ratio']:.2f}x "
+              f"fewer updates, energy error x {result['energy_error_ratio']:.2f}")
+        _write_json(json_path, result)
+    return result

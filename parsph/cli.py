@@ -50,6 +50,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="communication volume per rank at these rank counts (e.g. 2,4,8,16; "
                         "oversubscribed), fitted and projected to 64-1024 ranks and "
                         "10^7-10^9 particles")
+    p.add_argument("--block", type=int, default=None, metavar="LEVELS",
+                   help="block time steps: run the scene CASE (any catalogue scene, e.g. "
+                        "capture) to its t_end with global steps and with LEVELS levels")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="with --block: end time instead of the scene's")
     p.add_argument("--scaling", action="store_true",
                    help="strong scaling from one process: 1 rank, two independent 1-rank runs "
                         "(this machine's ceiling), mpirun -n 2 (bytes per rank: --volume)")
@@ -178,6 +183,11 @@ def _dispatch(args, comm) -> int:
         if args.volume:
             volume_bench(args.case, args.n, [int(x) for x in args.volume.split(",")],
                          args.steps, args.json, args.set)
+            return 0
+        if args.block is not None:
+            from parsph.bench import block_bench
+
+            block_bench(args.case, args.block, args.t_end, args.json, comm, args.set)
             return 0
         if args.scaling:
             scaling_bench(args.case, n=args.n, steps=args.steps, json_path=args.json,

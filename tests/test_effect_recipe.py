@@ -41,7 +41,7 @@ class UniformField(Effect):
         return {"external": self.apply}
 
     def apply(self, ctx):
-        add_uniform_field(ctx.store["acc"][ctx.domain.owned], self.g)
+        add_uniform_field(ctx.out("acc"), self.g)  # the rows this evaluation updates
 
 
 @pytest.fixture

@@ -125,8 +125,12 @@ class RunOutput:
             st = sim.timers.step
             top = sorted(((v, k) for k, v in st.items() if v > 0), reverse=True)[:4]
             phases = " ".join(f"{k} {100 * v / max(step_seconds, 1e-12):.0f}%" for v, k in top)
+            it, block = sim.integrator, ""
+            if hasattr(it, "substeps"):  # block steps: a step is a cycle
+                active = it.updates / max(sim.store.n * it.substeps, 1)
+                block = f"  | {it.substeps} substeps, {active:.0%} active, {it.woken} woken"
             self.log(f"step {sim.step_count:6d}  t {sim.t:.6g}  dt {sim.dt_history[-1]:.3e}  "
-                     f"{step_seconds * 1e3:8.1f} ms  | {phases}")
+                     f"{step_seconds * 1e3:8.1f} ms  | {phases}{block}")
         if self._bar is not None:
             self._bar.update(sim.t - self._bar.n)
         hit_time = sim.t >= self.next_time * (1 - 1e-12) and self.next_time <= rp.t_end
