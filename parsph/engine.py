@@ -615,6 +615,8 @@ class Simulation:
                   quiet=quiet, store=store, overwrite=True, store_is_share=True)
         sim.store.keep_only(sim.fields)
         missing = set(sim.fields) - set(names)
+        if scene.integrator.block_levels > 0:  # switching to block steps at a restart
+            missing -= sim._start_block_state(missing)
         if missing:
             raise RunError(f"checkpoint '{path}' lacks the fields {sorted(missing)} that the "
                            "(overridden) scene needs")
@@ -627,6 +629,18 @@ class Simulation:
         sim.ctx.evaluated = True
         sim.restarted = True
         return sim
+
+    def _start_block_state(self, missing: set) -> set:
+        """The block-step fields a checkpoint of a global-step run lacks: the step
+        ticks (set at every cycle start), div v (0 until the first evaluation) and
+        the gravitational work m v . a_grav. Returns the names it added."""
+        added = missing & {"tick_begin", "tick_end", "divv", "curlv", "wgrav"}
+        for name in added:
+            self.store.add(name)
+        if "wgrav" in added:
+            s = self.store
+            s["wgrav"] = s["mass"] * np.einsum("ij,ij->i", s["vel"], s["agrav"])
+        return added
 
     # ---- the run --------------------------------------------------------
     def run(self) -> RunResult:

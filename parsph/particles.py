@@ -78,6 +78,11 @@ class ParticleStore:
     def names(self) -> list[str]:
         return list(self._arrays)
 
+    def add(self, name: str) -> None:
+        """Allocate the declared field ``name`` (zeros)."""
+        spec = FIELDS[name]
+        self._arrays[name] = np.zeros((self.n,) + spec.tail, dtype=spec.dtype)
+
     def keep_only(self, names) -> None:
         """Drop every field not in ``names``."""
         self._arrays = {k: v for k, v in self._arrays.items() if k in names}

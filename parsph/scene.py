@@ -129,6 +129,9 @@ class IntegratorParams:
     block_levels: int = param(0, "leapfrog with block time steps: each particle steps at "
                               "dt_max / 2^k with up to this many levels k below the longest "
                               "(0: one global step)", min=0, max=30)
+    block_ratio: int = param(4, "block time steps: neighbours' steps differ by at most this "
+                             "factor (Saitoh-Makino limiter; 2 costs more and conserves "
+                             "energy better in shocks)", choices=(2, 4, 8))
     dt_min: float = param(1e-12, "time-step floor: the run stops with a diagnosis below it",
                           unit="time", min=0.0)
 

@@ -118,6 +118,15 @@ def test_sedov_blast_with_block_steps(tmp_path):
     updates, woken = block[3], block[5]
     assert woken > 100
     assert updates < 0.3 * glob[3], (updates, glob[3])
+    # a tighter limiter (ratio 2) wakes more particles and conserves energy better
+    tight = _run_to("sedov", sets + ["integrator.block_levels=5", "integrator.block_ratio=2"],
+                    tmp_path / "tight")
+
+    def energy_error(run):
+        return abs(run[2]["E_tot"] - run[1]["E_tot"]) / abs(run[1]["E_tot"])
+
+    assert tight[5] > woken and energy_error(tight) < energy_error(block)
+    assert tight[3] < 0.5 * glob[3]
 
 
 def test_second_order_in_the_step_factors(tmp_path):

@@ -10,6 +10,7 @@ import pytest
 from mpi4py import MPI
 
 from parsph.engine import Simulation
+from parsph.io.diagnostics import conserved
 from parsph.errors import RunError, SceneError
 from parsph.io.checkpoint import read_checkpoint
 from parsph.scene import load_scene
@@ -130,6 +131,22 @@ def test_restart_is_bitwise(tmp_path, name, sets):
     for col in ("E_tot", "E_tot_int"):  # the integrated Omega carries over too
         if col in a.dtype.names:
             assert b[col][-1] == pytest.approx(a[col][-1], rel=1e-12, abs=1e-15)
+
+
+def test_restart_switches_to_block_steps(tmp_path):
+    """A global-step checkpoint continues with block steps (--set at the restart):
+    the block-step state is started, and the energy stays where global steps keep it."""
+    sim_of("evrard", ["initial.n=800", "run.max_steps=10", "checkpoint.every_steps=10"],
+           tmp_path / "global").run()
+    ckpt = tmp_path / "global" / "checkpoint_00000010.h5"
+    resumed = Simulation.from_checkpoint(ckpt, comm=MPI.COMM_SELF, out_dir=tmp_path / "block",
+                                         sets=["integrator.block_levels=3", "run.max_steps=13"],
+                                         quiet=True)
+    e0 = conserved(resumed)
+    resumed.run()
+    assert resumed.step_count == 13 and resumed.integrator.name == "leapfrog.block"
+    e1 = conserved(resumed)
+    assert abs(e1["E_tot_int"] - e0["E_tot_int"]) < 1e-4 * abs(e0["E_tot_int"])
 
 
 def test_checkpoints_kept_and_complete(tmp_path):

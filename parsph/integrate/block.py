@@ -18,9 +18,9 @@ meets the current tick.
 
 Saitoh & Makino (2009, ApJ 697, L99) limiter, in both of its parts:
 
-* a particle takes at most 4 times the step of any neighbour
+* a particle takes at most A = block_ratio (default 4) times the step of any neighbour
   (r_ij < support h_ij), both when it picks a new level and at a cycle start;
-* when an active particle takes a step shorter than a quarter of an
+* when an active particle takes a step shorter than 1/A of an
   inactive neighbour's step, that neighbour is *woken*: its step is cut to
   end at the active particle's next boundary, and its opening kick is
   corrected to the shortened step (Durier & Dalla Vecchia 2012).
@@ -36,8 +36,6 @@ import numpy as np
 
 #: ticks per cycle: a particle may fall to 40 levels below the cycle length
 TICKS = 1 << 40
-#: the Saitoh-Makino ratio: neighbours' steps differ by at most this factor
-NEIGHBOUR_RATIO = 4
 
 
 def level_lengths(dt: np.ndarray, cycle: float) -> np.ndarray:
@@ -71,6 +69,8 @@ class BlockLeapfrog:
         self.scene = scene
         self.energy = scene.energy_equation
         self.levels = scene.integrator.block_levels
+        # the Saitoh-Makino ratio: neighbours' steps differ by at most this factor
+        self.ratio = scene.integrator.block_ratio
         self.updates = 0  # own particle updates in the last cycle
         self.substeps = 0  # force evaluations in the last cycle
         self.woken = 0  # steps cut short by the limiter in the last cycle
@@ -94,7 +94,7 @@ class BlockLeapfrog:
         length = level_lengths(dts, cycle)
         cap = sim.neighbour_min(length)
         if cap is not None:
-            length = np.minimum(length, NEIGHBOUR_RATIO * cap)
+            length = np.minimum(length, floor_pow2(self.ratio * cap))
         sim.check_dt(dom.min(float(length.min(initial=TICKS))) * tick)
         s = sim.store
         s["tick_begin"] = 0
@@ -167,14 +167,14 @@ class BlockLeapfrog:
             e.after_particle_steps(sim.ctx, active, dt)
 
     def _new_steps(self, sim, active: np.ndarray, now: int, tick: float) -> None:
-        """New steps for the active particles (their criteria, at most NEIGHBOUR_RATIO
+        """New steps for the active particles (their criteria, at most block_ratio
         times any neighbour's step, on a grid that meets ``now``), the wake-ups of
         their neighbours and their opening kicks."""
         s = sim.store
         want = level_lengths(self._criteria(sim)[active], self.length)
         cap = sim.list_min(s["tick_end"] - s["tick_begin"])
         if cap is not None:
-            want = np.minimum(want, floor_pow2(NEIGHBOUR_RATIO * cap))
+            want = np.minimum(want, floor_pow2(self.ratio * cap))
         want = np.minimum(want, lowest_bit(now))
         sim.check_dt(sim.domain.min(float(want.min(initial=TICKS))) * tick)
         s["tick_begin"][active] = now
@@ -183,7 +183,7 @@ class BlockLeapfrog:
         self._kick(sim, active, want, tick)  # opening half kicks
 
     def _wake(self, sim, want: np.ndarray, now: int, tick: float) -> None:
-        """Cut the steps of inactive particles that are more than NEIGHBOUR_RATIO times
+        """Cut the steps of inactive particles that are more than block_ratio times
         an active neighbour's new step: they end at that neighbour's next boundary."""
         s = sim.store
         shortest = sim.scatter_min(want)
@@ -191,7 +191,7 @@ class BlockLeapfrog:
             return
         end = np.minimum(s["tick_end"], now + shortest)
         woken = (s["tick_begin"] < now) & (end < s["tick_end"]) & \
-            (s["tick_end"] - s["tick_begin"] > NEIGHBOUR_RATIO * shortest)
+            (s["tick_end"] - s["tick_begin"] > self.ratio * shortest)
         rows = np.flatnonzero(woken)
         if rows.size:
             # the opening kick was for the whole step: take back the part past the new end
