@@ -48,7 +48,7 @@ HYDRO = ("sod", "sedov")
 #: which problems each knob affects (a knob is only swept where it changes the answer)
 KNOB_PROBLEMS = {"theta": GRAVITY, "criterion": GRAVITY, "quadrupole": GRAVITY,
                  "n_neigh": HYDRO, "kernel": HYDRO, "h_method": HYDRO, "courant": HYDRO,
-                 "integrator": HYDRO}
+                 "integrator": HYDRO, "block": ("sedov", "evrard")}
 KNOBS = tuple(KNOB_PROBLEMS)
 #: sizes (per axis for sedov, left-state particles for sod, particles otherwise)
 #: and end times that differ from the scene's, per mode
@@ -71,6 +71,8 @@ VALUES = {
     # Heun's error control sets its step count: its default 1e-3 takes 16x the
     # leapfrog's steps on the Sedov blast, so quick mode uses the loosest tolerance
     "integrator": {"quick": ("leapfrog", 0.03), "full": ("leapfrog", 0.03, 0.01, 0.001)},
+    # block time steps: levels (0: one global step), "L/2" with the tighter limiter
+    "block": {"quick": (0, 4), "full": (0, 2, 3, 4, "4/2", 5, "5/2")},
 }
 
 
@@ -135,6 +137,13 @@ def knob_sets(knob: str, value) -> tuple[str, list[str]]:
         if value == "leapfrog":
             return value, ["integrator.kind=leapfrog"]
         return f"heun {value:g}", ["integrator.kind=heun", f"integrator.tolerance={value}"]
+    if knob == "block":
+        levels, _, ratio = str(value).partition("/")
+        if levels == "0":
+            return "global steps", ["integrator.block_levels=0"]
+        return (f"{levels} levels" + (f", ratio {ratio}" if ratio else ""),
+                [f"integrator.block_levels={levels}"] +
+                ([f"integrator.block_ratio={ratio}"] if ratio else []))
     return f"{value}", [f"hydro.{knob}={value}"]
 
 
@@ -210,8 +219,11 @@ def _run_problem(case: Case, comm, tmp: str) -> dict:
     wall = time.perf_counter() - t0
     n, steps = sim.domain.n_total(), max(result.steps, 1)
     step_s = sim.output.step_seconds
+    updates = n * steps
+    if hasattr(sim.integrator, "cycle"):  # block steps: a step is a cycle of substeps
+        updates = max(sim.domain.sum(result.updates_per_second * step_s), 1.0)
     out = {"particles": n, "steps": result.steps, "wall_s": wall,
-           "s_per_update": step_s / (n * steps), "s_per_particle": step_s / n}
+           "s_per_update": step_s / updates, "s_per_particle": step_s / n}
     out.update(MEASURES[case.problem](sim, Path(tmp) / "run"))
     return out
 
