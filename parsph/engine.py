@@ -259,6 +259,9 @@ class Simulation:
                        + (", u" if self.scene.conductivity is not None else ""))
             if self._refresh_fields:
                 out.append("refresh: " + ", ".join(self._refresh_fields))
+            if hasattr(self.integrator, "cycle"):
+                out.append("block steps: step lengths to the ghosts, the limiter's minima "
+                           "back to their owners")
         if self.scene.gravity is not None:
             out.append("gravity: top-leaf moments, pruned subtrees"
                        if self.scene.gravity.method == "tree" else "gravity: all pos, mass")
