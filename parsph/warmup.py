@@ -16,6 +16,8 @@ VARIANTS = [
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "viscosity=off"]),
     ("box", ["initial.n=6", "run.max_steps=2", "hydro.n_neigh=20", "eos.kind=isothermal"]),
     ("evrard", ["initial.n=300", "run.max_steps=2"]),
+    # block time steps: the active-subset variants of the search and gravity kernels
+    ("evrard", ["initial.n=300", "run.max_steps=1", "integrator.block_levels=3"]),
     ("plummer", ["initial.n=300", "run.max_steps=2", "gravity.criterion=relative"]),
     ("plummer", ["initial.n=100", "run.max_steps=2", "gravity.method=direct",
                  "gravity.softening=plummer"]),
