@@ -25,7 +25,7 @@ from parsph.particles import ParticleStore
 from parsph.timers import Timers
 from parsph.tree import build_tree, morton_keys, sort_order
 from parsph.tree.octree import build_forest
-from parsph.tree.search import list_minimum
+from parsph.tree.search import list_minimum, walk_groups
 from parsph.units import Units
 
 BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
@@ -483,13 +483,22 @@ class Simulation:
         nl = self.halo.n_lower
         return np.concatenate([g[:nl], values, g[nl:]])
 
-    def neighbour_min(self, values: np.ndarray) -> np.ndarray | None:
+    def _group_min(self, values: np.ndarray) -> np.ndarray:
+        """Without neighbour lists (gravity only), a particle's neighbours are its
+        gravity walk group (at most GRAVITY_GROUP particles, never cut by a rank
+        boundary): the smallest of ``values`` over each own particle's group."""
+        f = self.ctx.forest
+        groups = walk_groups(f.leaf, f.start, f.end, f.next, 0, self.store.n, GRAVITY_GROUP)
+        if groups.shape[0] == 0:
+            return values.copy()
+        return np.repeat(np.minimum.reduceat(values, groups[:, 0]), groups[:, 1] - groups[:, 0])
+
+    def neighbour_min(self, values: np.ndarray) -> np.ndarray:
         """For every own particle the smallest of ``values`` (int64 per own row) over
-        its neighbours and itself, from fresh lists of all own particles (collective);
-        None in a scene without neighbour lists."""
+        its neighbours and itself, from fresh lists of all own particles (collective)."""
         lists = self._lists_effect()
         if lists is None:
-            return None
+            return self._group_min(values)
         ctx = self.ctx
         ctx.active = ctx.active_mask = None
         self._vel_own = self.store["vel"]
@@ -503,21 +512,23 @@ class Simulation:
         self._leave_work()
         return self.list_min(values)
 
-    def list_min(self, values: np.ndarray) -> np.ndarray | None:
+    def list_min(self, values: np.ndarray) -> np.ndarray:
         """For each target of the last force evaluation the smallest of ``values``
-        (int64 per own row) along its neighbour list (collective); None without lists."""
+        (int64 per own row) along its neighbour list (collective)."""
         if self._lists_effect() is None:
-            return None
+            return self._group_min(values)[self.ctx.targets]
         return list_minimum(self.ctx.nbr_off, self.ctx.nbr_idx, self._with_ghosts(values))
 
-    def scatter_min(self, values: np.ndarray) -> np.ndarray | None:
+    def scatter_min(self, values: np.ndarray) -> np.ndarray:
         """The reverse: for each own particle the smallest ``values[t]`` of the targets t
         of the last evaluation whose lists hold it, TICKS where none does (collective)."""
         from parsph.integrate.block import TICKS
 
-        if self._lists_effect() is None:
-            return None
         ctx, n = self.ctx, self.store.n
+        if self._lists_effect() is None:
+            work = np.full(n, TICKS, np.int64)
+            work[ctx.targets] = values
+            return self._group_min(work)
         nl = self.halo.n_lower if ctx.distributed else 0
         work = np.full(n + (self.halo.n_ghosts if ctx.distributed else 0), TICKS, np.int64)
         np.minimum.at(work, ctx.nbr_idx, np.repeat(values, np.diff(ctx.nbr_off)))

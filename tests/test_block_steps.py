@@ -139,3 +139,32 @@ def test_second_order_in_the_step_factors(tmp_path):
         _, e0, e1, *_ = _run_to("evrard", sets, tmp_path / str(c))
         errs.append(abs(e1["E_tot_int"] - e0["E_tot_int"]) / abs(e0["E_tot_int"]))
     assert errs[1] < errs[0] / 3, errs
+
+
+def test_gravity_only_limiter_uses_walk_groups(tmp_path, monkeypatch):
+    """Without neighbour lists the limiter's neighbours are the gravity walk groups:
+    after every wake-up, no particle's step outlasts ratio times the new step of an
+    active member of its group, unless it ends by then."""
+    from parsph.integrate.block import BlockLeapfrog
+    from parsph.physics.gravity import GROUP_SIZE
+    from parsph.tree.search import walk_groups
+
+    checked = []
+    wake = BlockLeapfrog._wake
+
+    def checked_wake(self, sim, want, now, tick):
+        wake(self, sim, want, now, tick)
+        s, f = sim.store, sim.ctx.forest
+        new = np.full(s.n, TICKS, np.int64)
+        new[sim.ctx.targets] = want
+        for a, b in walk_groups(f.leaf, f.start, f.end, f.next, 0, s.n, GROUP_SIZE):
+            m = new[a:b].min()
+            length = s["tick_end"][a:b] - s["tick_begin"][a:b]
+            assert np.all((length <= self.ratio * m) | (s["tick_end"][a:b] <= now + m))
+        checked.append(int((new < TICKS).sum()))
+
+    monkeypatch.setattr(BlockLeapfrog, "_wake", checked_wake)
+    sim = _initialised("plummer", ["initial.n=2000", "integrator.block_levels=4"], tmp_path)
+    for _ in range(2):
+        sim.step()
+    assert len(checked) > 4 and 0 < min(checked) < sim.store.n

@@ -19,7 +19,8 @@ meets the current tick.
 Saitoh & Makino (2009, ApJ 697, L99) limiter, in both of its parts:
 
 * a particle takes at most A = block_ratio (default 4) times the step of any neighbour
-  (r_ij < support h_ij), both when it picks a new level and at a cycle start;
+  (r_ij < support h_ij; without hydro, the members of its gravity walk group),
+  both when it picks a new level and at a cycle start;
 * when an active particle takes a step shorter than 1/A of an
   inactive neighbour's step, that neighbour is *woken*: its step is cut to
   end at the active particle's next boundary, and its opening kick is
@@ -92,9 +93,7 @@ class BlockLeapfrog:
             cycle = min(cycle, self.scene.integrator.dt_max)
         self.length, tick = cycle, cycle / TICKS
         length = level_lengths(dts, cycle)
-        cap = sim.neighbour_min(length)
-        if cap is not None:
-            length = np.minimum(length, floor_pow2(self.ratio * cap))
+        length = np.minimum(length, floor_pow2(self.ratio * sim.neighbour_min(length)))
         sim.check_dt(dom.min(float(length.min(initial=TICKS))) * tick)
         s = sim.store
         s["tick_begin"] = 0
@@ -173,8 +172,7 @@ class BlockLeapfrog:
         s = sim.store
         want = level_lengths(self._criteria(sim)[active], self.length)
         cap = sim.list_min(s["tick_end"] - s["tick_begin"])
-        if cap is not None:
-            want = np.minimum(want, floor_pow2(self.ratio * cap))
+        want = np.minimum(want, floor_pow2(self.ratio * cap))
         want = np.minimum(want, lowest_bit(now))
         sim.check_dt(sim.domain.min(float(want.min(initial=TICKS))) * tick)
         s["tick_begin"][active] = now
@@ -187,8 +185,6 @@ class BlockLeapfrog:
         an active neighbour's new step: they end at that neighbour's next boundary."""
         s = sim.store
         shortest = sim.scatter_min(want)
-        if shortest is None:
-            return
         end = np.minimum(s["tick_end"], now + shortest)
         woken = (s["tick_begin"] < now) & (end < s["tick_end"]) & \
             (s["tick_end"] - s["tick_begin"] > self.ratio * shortest)

@@ -36,6 +36,9 @@ CASES = {
     "evrard_block": ("evrard", ["initial.n=2000", "run.max_steps=3",
                                 "integrator.block_levels=4"]),
     "sedov_block": ("sedov", ["initial.n=14", "run.max_steps=2", "integrator.block_levels=5"]),
+    # gravity only: the limiter's neighbours are the walk groups
+    "plummer_block": ("plummer", ["initial.n=3000", "run.max_steps=3",
+                                  "integrator.block_levels=4"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
     "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",
