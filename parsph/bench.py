@@ -379,24 +379,17 @@ def _run_to_end(scene, comm) -> dict:
         sim = Simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
         sim.initialise()
         e0 = conserved(sim)
-        updates = evaluations = woken = 0
         sim.domain.barrier()
         t0 = time.perf_counter()
-        rp = scene.run
-        while sim.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and
-                                                      sim.step_count >= rp.max_steps):
-            sim.step()
-            it = sim.integrator
-            updates += getattr(it, "updates", sim.store.n)
-            evaluations += getattr(it, "substeps", 1)
-            woken += getattr(it, "woken", 0)
+        sim.advance()
         sim.domain.barrier()
         wall = time.perf_counter() - t0
         e1 = conserved(sim)
         sim.output.close(final_snapshot=False)
-    dom = sim.domain
-    return {"wall_seconds": wall, "steps": sim.step_count, "force_evaluations": evaluations,
-            "particle_updates": int(dom.sum(updates)), "woken": int(dom.sum(woken)),
+    dom, work = sim.domain, sim.work
+    return {"wall_seconds": wall, "steps": sim.step_count,
+            "force_evaluations": work["evaluations"],
+            "particle_updates": int(dom.sum(work["updates"])), "woken": int(dom.sum(work["woken"])),
             "energy_error": _energy_error(e0, e1, scene.gravity is not None),
             "phases_seconds": {k: v for k, v in sim.timers.total.items() if v > 0}}
 

@@ -96,6 +96,11 @@ class ForceContext:
     def own(self) -> slice:
         return slice(self.lo, self.hi)
 
+    @property
+    def rows(self):
+        """The own rows (0-based) this evaluation updates: all (a slice), or ``active``."""
+        return slice(None) if self.active is None else self.active
+
     def set_targets(self) -> None:
         """ctx.targets: the store rows this evaluation updates."""
         self.targets = np.arange(self.lo, self.hi) if self.active is None else \
@@ -184,6 +189,10 @@ class Simulation:
         self.step_count = 0
         self.dt_next = 0.0
         self.dt_history: list[float] = []
+        # this rank's particle updates, force evaluations and (block steps) steps cut
+        # short by the limiter, over the steps of this Simulation
+        self.work = {"updates": 0, "evaluations": 0, "woken": 0}
+        self.last_updates = 0
         self.restarted = False
         self.units = Units.from_scene(scene.units)
         # test hook: "RANK:STEP" raises on that rank alone at that step, to show that
@@ -259,7 +268,7 @@ class Simulation:
                        + (", u" if self.scene.conductivity is not None else ""))
             if self._refresh_fields:
                 out.append("refresh: " + ", ".join(self._refresh_fields))
-            if hasattr(self.integrator, "cycle"):
+            if self.integrator.block:
                 out.append("block steps: step lengths to the ghosts, the limiter's minima "
                            "back to their owners")
         if self.scene.gravity is not None:
@@ -417,7 +426,7 @@ class Simulation:
         ctx.cost = np.zeros(self.store.n, np.int64)
         accumulated = {f for e in self.effects for f in getattr(e, "accumulates", ())}
         for name in accumulated:
-            self.store[name][ctx.targets] = 0.0
+            self.store[name][ctx.rows] = 0.0
         for e in self.effects:
             e.prepare(ctx)
         hydro = any("neighbours" in e.stages() for e in self.effects)
@@ -433,7 +442,7 @@ class Simulation:
                         fn(ctx)
                         ctx.put_back()
         self._leave_work()
-        self.store["cost"][ctx.targets] = 1 + ctx.cost[ctx.targets]
+        self.store["cost"][ctx.rows] = 1 + ctx.cost[ctx.rows]
         ctx.evaluated = True
 
     # ---- time step ------------------------------------------------------
@@ -554,17 +563,23 @@ class Simulation:
         """One accepted step (Heun may retry); returns its dt."""
         self.timers.start_step()
         t_stop = self.output.next_stop(self.t)
-        if hasattr(self.integrator, "cycle"):  # block time steps
-            dt = self.integrator.cycle(self, t_stop - self.t)
+        it = self.integrator
+        if it.block:
+            dt = it.cycle(self, t_stop - self.t)
+            done = (it.updates, it.substeps, it.woken)
         else:
             while True:
                 dt = min(self.timestep(), t_stop - self.t)
                 self.check_dt(dt)
                 self.sort_and_build()
-                accepted, suggestion = self.integrator.step(self, dt)
+                accepted, suggestion = it.step(self, dt)
                 self.dt_next = suggestion
                 if accepted:
                     break
+            done = (self.store.n * it.evaluations_per_step, it.evaluations_per_step, 0)
+        for key, v in zip(("updates", "evaluations", "woken"), done):
+            self.work[key] += v
+        self.last_updates = done[0]
         dom = self.domain
         dom.exchange_counts["migrated"] = self.decomp.migrated
         for k, v in dom.exchange_counts.items():
@@ -575,7 +590,7 @@ class Simulation:
         if self._fault == (self.domain.rank, self.step_count):
             raise RuntimeError(f"injected fault on rank {self.domain.rank} at step "
                                f"{self.step_count} (PARSPH_FAULT_RAISE)")
-        if not hasattr(self.integrator, "cycle"):  # a cycle calls them after each substep
+        if not it.block:  # a cycle calls them after each substep
             for e in self.effects:
                 e.after_step(self.ctx, dt)
         self.check_finite()
@@ -694,8 +709,7 @@ class Simulation:
                                                            self.step_count >= rp.max_steps):
                 step_t0 = time.perf_counter()
                 self.step()
-                n_updates += getattr(self.integrator, "updates", None) or \
-                    self.store.n * self.integrator.evaluations_per_step
+                n_updates += self.last_updates
                 self.output.after_step(time.perf_counter() - step_t0)
                 if self.domain.any(bool(caught)):
                     path = self.output.checkpoint()

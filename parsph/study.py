@@ -219,9 +219,7 @@ def _run_problem(case: Case, comm, tmp: str) -> dict:
     wall = time.perf_counter() - t0
     n, steps = sim.domain.n_total(), max(result.steps, 1)
     step_s = sim.output.step_seconds
-    updates = n * steps
-    if hasattr(sim.integrator, "cycle"):  # block steps: a step is a cycle of substeps
-        updates = max(sim.domain.sum(result.updates_per_second * step_s), 1.0)
+    updates = max(sim.domain.sum(sim.work["updates"]), 1)  # a block step is a cycle
     out = {"particles": n, "steps": result.steps, "wall_s": wall,
            "s_per_update": step_s / updates, "s_per_particle": step_s / n}
     out.update(MEASURES[case.problem](sim, Path(tmp) / "run"))

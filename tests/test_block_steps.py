@@ -91,14 +91,9 @@ def test_subset_gravity_within_the_force_error(tmp_path):
 def _run_to(name, sets, tmp_path):
     sim = _initialised(name, sets, tmp_path)
     e0 = conserved(sim)
-    updates = substeps = woken = 0
-    while sim.t < sim.scene.run.t_end * (1 - 1e-12):
-        sim.step()
-        it = sim.integrator
-        updates += getattr(it, "updates", sim.store.n)
-        substeps += getattr(it, "substeps", 1)
-        woken += getattr(it, "woken", 0)
-    return sim, e0, conserved(sim), updates, substeps, woken
+    sim.advance()
+    w = sim.work
+    return sim, e0, conserved(sim), w["updates"], w["evaluations"], w["woken"]
 
 
 def test_sedov_blast_with_block_steps(tmp_path):

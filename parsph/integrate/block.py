@@ -63,8 +63,8 @@ def lowest_bit(tick: int) -> int:
 
 class BlockLeapfrog:
     name = "leapfrog.block"
+    block = True  # a step of the engine is a cycle of substeps
     fields = ("vpred", "upred", "tick_begin", "tick_end")
-    evaluations_per_step = 1
 
     def __init__(self, scene) -> None:
         self.scene = scene

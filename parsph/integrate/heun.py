@@ -15,6 +15,7 @@ import numpy as np
 
 class Heun:
     name = "heun"
+    block = False  # one step for every particle
     fields = ("vpred", "upred")
     evaluations_per_step = 2
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 class Leapfrog:
     name = "leapfrog"
+    block = False  # one step for every particle
     fields = ("vpred", "upred")
     evaluations_per_step = 1
 

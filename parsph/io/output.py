@@ -126,7 +126,7 @@ class RunOutput:
             top = sorted(((v, k) for k, v in st.items() if v > 0), reverse=True)[:4]
             phases = " ".join(f"{k} {100 * v / max(step_seconds, 1e-12):.0f}%" for v, k in top)
             it, block = sim.integrator, ""
-            if hasattr(it, "substeps"):  # block steps: a step is a cycle
+            if it.block:  # a step is a cycle
                 active = it.updates / max(sim.store.n * it.substeps, 1)
                 block = f"  | {it.substeps} substeps, {active:.0%} active, {it.woken} woken"
             self.log(f"step {sim.step_count:6d}  t {sim.t:.6g}  dt {sim.dt_history[-1]:.3e}  "

@@ -197,7 +197,7 @@ class SPHDensity(Effect):
             m = ctx.nbr_idx.size
         ctx.pairs = m
         # the load-balance weight of each own particle
-        ctx.cost[ctx.targets - ctx.lo] += np.diff(ctx.nbr_off)
+        ctx.cost[ctx.rows] += np.diff(ctx.nbr_off)
 
     def density(self, ctx) -> None:
         s = ctx.store

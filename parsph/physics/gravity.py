@@ -512,7 +512,7 @@ class SelfGravity(Effect):
         ctx.out("phi")[:] = phi
         ctx.out("agrav")[:] = ag
         ctx.out("acc")[:] += ag
-        ctx.cost[ctx.targets - ctx.lo] += inter
+        ctx.cost[ctx.rows] += inter
 
     def _walk(self, ctx, pos, mass, hg, aold, theta, crit, ag, phi, inter) -> None:
         p = self.p
