@@ -82,6 +82,9 @@ class ForceContext:
     conductivity: float | None = None  # alpha_u of the artificial conductivity, or off
     balsara: np.ndarray | None = None
     reconstruct: tuple | None = None  # (velocity-gradient field name, eta_crit) or off
+    #: the pair terms of the fused force loop, by name: each term effect puts its own
+    #: here in prepare() and the force effect builds its loop from them
+    pair_terms: dict = field(default_factory=dict)
     evaluated: bool = False  # True after the first evaluation (iterative h and |a_old| need one)
     length_scale: float = 1.0  # side of the key cube: the scale of the particle set
     pairs: int = 0  # neighbour pairs of the owned particles in the last evaluation
