@@ -161,11 +161,10 @@ def _dispatch(args, comm) -> int:
                 print(text)
         return 0
     if args.command == "warmup":
+        from parsph.parallel.domain import self_comm
         from parsph.warmup import warmup
 
-        from mpi4py import MPI
-
-        warmup(verbose=comm.Get_rank() == 0, comm=MPI.COMM_SELF)
+        warmup(verbose=comm.Get_rank() == 0, comm=self_comm())
         return 0
     if args.command == "study":
         from parsph.study import run_study

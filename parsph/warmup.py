@@ -25,8 +25,9 @@ VARIANTS = [
 
 
 def warmup(verbose: bool = True, comm=None) -> float:
-    from mpi4py import MPI  # noqa: F401  (initialise MPI before numba threads)
+    from parsph.parallel.domain import world
 
+    world()  # MPI is initialised (on import) before numba starts its threads
     from parsph.engine import Simulation
     from parsph.scene import load_scene
 

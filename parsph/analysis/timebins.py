@@ -34,9 +34,8 @@ def block_speedup(dt: np.ndarray, max_level: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from mpi4py import MPI
-
     from parsph.engine import Simulation
+    from parsph.parallel.domain import world
     from parsph.scene import load_scene
 
     ap = argparse.ArgumentParser(prog="python -m parsph.analysis.timebins",
@@ -45,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE")
     args = ap.parse_args(argv)
     scene = load_scene(args.scene, args.set + ["run.snapshots=false", "run.output_every=0"])
-    comm = MPI.COMM_WORLD
+    comm = world()
     with tempfile.TemporaryDirectory() as tmp:
         sim = Simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
         sim.run()

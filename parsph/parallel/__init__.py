@@ -1,4 +1,4 @@
 """Everything that talks MPI. No other package imports mpi4py."""
-from parsph.parallel.domain import Domain, world
+from parsph.parallel.domain import Domain, self_comm, world
 
-__all__ = ["Domain", "world"]
+__all__ = ["Domain", "self_comm", "world"]

@@ -15,7 +15,13 @@ from mpi4py import MPI
 
 
 def world() -> MPI.Comm:
+    """The job's communicator (importing this module initialises MPI)."""
     return MPI.COMM_WORLD
+
+
+def self_comm() -> MPI.Comm:
+    """A communicator of this process alone (work every rank does by itself)."""
+    return MPI.COMM_SELF
 
 
 class Domain:
