@@ -14,10 +14,11 @@ from __future__ import annotations
 import json
 import platform
 
-import numpy as np
 import tempfile
-import time
 
+import numpy as np
+
+from parsph import measure
 from parsph.analysis.errors import force_error
 
 CASES = {
@@ -96,21 +97,14 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
     scene = load_scene(name, sets)
     with tempfile.TemporaryDirectory() as tmp:
         sim = Simulation(scene, comm=comm, out_dir=tmp, quiet=True)
-        t0 = time.perf_counter()
-        sim.initialise()
-        sim.step()  # compiles whatever the first evaluation did not
-        compile_s = time.perf_counter() - t0
+        # the first step compiles whatever the first evaluation did not
+        compile_s = measure.warm(lambda: (sim.initialise(), sim.step()))
         sim.timers = type(sim.timers)()
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
         gath0 = dom.bytes_gathered
         e0 = conserved(sim)
-        dom.barrier()
-        t1 = time.perf_counter()
-        for _ in range(steps):
-            sim.step()
-        dom.barrier()
-        wall = time.perf_counter() - t1
+        _, wall = measure.timed(lambda: [sim.step() for _ in range(steps)], dom.barrier)
         e1 = conserved(sim)
         sim.output.close()
     nranks = dom.size
@@ -217,24 +211,23 @@ def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, c
 
 def _launcher(case: str, n: int | None, steps: int, sets: list[str] | None, tmp: str):
     """(launch(tag, ranks, n=None), finish(*runs)): start ``parsph bench`` processes
-    (``mpirun --oversubscribe`` past one rank) writing JSON into ``tmp``, and collect them."""
+    (an MPI job past one rank, see :mod:`parsph.parallel.launch`) writing JSON into
+    ``tmp``, and collect them."""
     import os
-    import shutil
     import subprocess
     import sys
 
-    mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    from parsph.parallel.launch import start_ranks
+
     extra = [a for kv in (sets or []) for a in ("--set", kv)]
 
     def launch(tag: str, ranks: int, n_case: int | None = None):
         out = os.path.join(tmp, f"{tag}.json")
         size = n_case or n
-        cmd = ([mpirun, "--oversubscribe", "-n", str(ranks)] if ranks > 1 else [])
-        cmd += [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
-        cmd += (["--n", str(size)] if size else []) + extra + ["--json", out]
-        return out, subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, text=True)
+        argv = [sys.executable, "-m", "parsph", "bench", case, "--steps", str(steps)]
+        argv += (["--n", str(size)] if size else []) + extra + ["--json", out]
+        return out, start_ranks(ranks, argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True)
 
     def finish(*runs) -> list[dict]:
         got = []
@@ -379,17 +372,14 @@ def _run_to_end(scene, comm) -> dict:
         sim = Simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
         sim.initialise()
         e0 = conserved(sim)
-        sim.domain.barrier()
-        t0 = time.perf_counter()
-        sim.advance()
-        sim.domain.barrier()
-        wall = time.perf_counter() - t0
+        _, wall = measure.timed(sim.advance, sim.domain.barrier)
         e1 = conserved(sim)
         sim.output.close(final_snapshot=False)
     dom, work = sim.domain, sim.work
     return {"wall_seconds": wall, "steps": sim.step_count,
             "force_evaluations": work["evaluations"],
-            "particle_updates": int(dom.sum(work["updates"])), "woken": int(dom.sum(work["woken"])),
+            "particle_updates": measure.particle_updates(sim),
+            "woken": int(dom.sum(work["woken"])),
             "energy_error": _energy_error(e0, e1, scene.gravity is not None),
             "phases_seconds": {k: v for k, v in sim.timers.total.items() if v > 0}}
 
@@ -402,12 +392,12 @@ def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: st
 
     base = (sets or []) + ["run.snapshots=false", "run.output_every=0"] + \
         ([f"run.t_end={t_end}"] if t_end else [])
-    runs = {}
-    for label, lv in (("warm-up", levels), ("global", 0), ("block", levels)):
-        extra = ["run.max_steps=1"] if label == "warm-up" else []  # compiles the block kernels
-        runs[label] = _run_to_end(load_scene(scene_name, base + extra +
-                                             [f"integrator.block_levels={lv}"]), comm)
-    g, b = runs["global"], runs["block"]
+    def scene(lv: int, extra: tuple[str, ...] = ()):
+        return load_scene(scene_name, base + list(extra) + [f"integrator.block_levels={lv}"])
+
+    # one step of the block scheme compiles its kernels (the global run's are a subset)
+    measure.warm(lambda: _run_to_end(scene(levels, ("run.max_steps=1",)), comm))
+    g, b = _run_to_end(scene(0), comm), _run_to_end(scene(levels), comm)
     result = {"case": "block", "scene": scene_name, "levels": levels, "sets": base,
               "ranks": comm.Get_size(), "global": g, "block": b,
               "speedup": g["wall_seconds"] / b["wall_seconds"],

@@ -2,7 +2,7 @@
 
 Only declared fields exist: an effect that is off allocates nothing. Every
 field is described once in ``FIELDS`` (shape per particle, dtype, snapshot
-dataset name, meaning) so snapshots, checkpoints and ``parsph info`` agree.
+dataset name, meaning, unit) so snapshots, checkpoints and ``parsph info`` agree.
 """
 from __future__ import annotations
 
@@ -17,29 +17,32 @@ class FieldSpec:
     dtype: type
     dataset: str | None  # snapshot dataset under /PartType0, None: not written
     doc: str
+    #: (length, mass, time) exponents of the field's unit (snapshot cgs factors)
+    dims: tuple[int, int, int] = (0, 0, 0)
 
 
 FIELDS: dict[str, FieldSpec] = {
-    "pos": FieldSpec((3,), np.float64, "Coordinates", "position"),
-    "vel": FieldSpec((3,), np.float64, "Velocities", "velocity"),
-    "mass": FieldSpec((), np.float64, "Masses", "particle mass"),
+    "pos": FieldSpec((3,), np.float64, "Coordinates", "position", dims=(1, 0, 0)),
+    "vel": FieldSpec((3,), np.float64, "Velocities", "velocity", dims=(1, 0, -1)),
+    "mass": FieldSpec((), np.float64, "Masses", "particle mass", dims=(0, 1, 0)),
     "id": FieldSpec((), np.int64, "ParticleIDs", "unique particle ID"),
-    "acc": FieldSpec((3,), np.float64, "Accelerations", "total acceleration"),
-    "h": FieldSpec((), np.float64, "SmoothingLength", "smoothing length"),
-    "rho": FieldSpec((), np.float64, "Density", "SPH density"),
-    "P": FieldSpec((), np.float64, "Pressure", "pressure"),
-    "cs": FieldSpec((), np.float64, "SoundSpeed", "sound speed"),
+    "acc": FieldSpec((3,), np.float64, "Accelerations", "total acceleration", dims=(1, 0, -2)),
+    "h": FieldSpec((), np.float64, "SmoothingLength", "smoothing length", dims=(1, 0, 0)),
+    "rho": FieldSpec((), np.float64, "Density", "SPH density", dims=(-3, 1, 0)),
+    "P": FieldSpec((), np.float64, "Pressure", "pressure", dims=(-1, 1, -2)),
+    "cs": FieldSpec((), np.float64, "SoundSpeed", "sound speed", dims=(1, 0, -1)),
     "prho2": FieldSpec((), np.float64, None, "P / rho^2, scratch of the force loop"),
-    "u": FieldSpec((), np.float64, "InternalEnergy", "specific internal energy"),
-    "du": FieldSpec((), np.float64, "InternalEnergyRate", "du/dt"),
+    "u": FieldSpec((), np.float64, "InternalEnergy", "specific internal energy", dims=(2, 0, -2)),
+    "du": FieldSpec((), np.float64, "InternalEnergyRate", "du/dt", dims=(2, 0, -3)),
     "mumax": FieldSpec((), np.float64, None, "max_j |mu_ij| of the viscous time step"),
-    "divv": FieldSpec((), np.float64, "VelocityDivergence", "div v"),
-    "curlv": FieldSpec((), np.float64, "VelocityCurl", "|curl v|"),
+    "divv": FieldSpec((), np.float64, "VelocityDivergence", "div v", dims=(0, 0, -1)),
+    "curlv": FieldSpec((), np.float64, "VelocityCurl", "|curl v|", dims=(0, 0, -1)),
     "balsara": FieldSpec((), np.float64, "BalsaraSwitch", "Balsara switch f"),
     "gradv": FieldSpec((3, 3), np.float64, None, "velocity gradient d v_a / d x_b "
                        "(viscosity reconstruction)"),
-    "phi": FieldSpec((), np.float64, "Potential", "gravitational potential"),
-    "agrav": FieldSpec((3,), np.float64, "GravAccelerations", "gravitational acceleration"),
+    "phi": FieldSpec((), np.float64, "Potential", "gravitational potential", dims=(2, 0, -2)),
+    "agrav": FieldSpec((3,), np.float64, "GravAccelerations", "gravitational acceleration",
+                       dims=(1, 0, -2)),
     "vpred": FieldSpec((3,), np.float64, None, "velocity predicted to the force time"),
     "upred": FieldSpec((), np.float64, None, "u predicted to the force time"),
     "wgrav": FieldSpec((), np.float64, None, "block time steps: m v . a_grav at the particle's "
@@ -103,6 +106,3 @@ class ParticleStore:
         """Reorder every field by the permutation ``order``."""
         for name, arr in self._arrays.items():
             self._arrays[name] = arr[order]
-
-    def nbytes(self) -> int:
-        return sum(a.nbytes for a in self._arrays.values())

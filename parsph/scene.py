@@ -222,9 +222,6 @@ class Scene:
     def energy_equation(self) -> bool:
         return self.eos is not None and self.eos.kind in ("ideal", "h2_he")
 
-    def with_overrides(self, sets: list[str]) -> "Scene":
-        return build_scene(apply_overrides(self.source, sets))
-
 
 def _nearest(key: str, valid) -> str:
     close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)

@@ -15,8 +15,6 @@ import json
 import math
 import os
 import platform
-import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -25,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from parsph import measure
 from parsph.errors import ParsphError, SceneError
 
 #: problem -> catalogue scene it runs
@@ -212,14 +211,12 @@ def _simulation(case: Case, comm, out_dir: str, extra: list[str] = ()):
 def _run_problem(case: Case, comm, tmp: str) -> dict:
     # an untimed two-step run loads (or compiles) every kernel this variant uses
     warm = os.path.join(tmp, "warm")
-    _simulation(case, comm, warm, ["run.max_steps=2", "run.snapshots=false"]).run()
+    measure.warm(_simulation(case, comm, warm, ["run.max_steps=2", "run.snapshots=false"]).run)
     sim = _simulation(case, comm, os.path.join(tmp, "run"))
-    t0 = time.perf_counter()
-    result = sim.run()
-    wall = time.perf_counter() - t0
-    n, steps = sim.domain.n_total(), max(result.steps, 1)
+    result, wall = measure.timed(sim.run)
+    n = sim.domain.n_total()
     step_s = sim.output.step_seconds
-    updates = max(sim.domain.sum(sim.work["updates"]), 1)  # a block step is a cycle
+    updates = max(measure.particle_updates(sim), 1)  # a block step is a cycle
     out = {"particles": n, "steps": result.steps, "wall_s": wall,
            "s_per_update": step_s / updates, "s_per_particle": step_s / n}
     out.update(MEASURES[case.problem](sim, Path(tmp) / "run"))
@@ -232,12 +229,11 @@ def _forces_case(case: Case, comm, tmp: str, repeats: int = 5) -> dict:
     from parsph.analysis.errors import force_error
 
     sim = _simulation(case, comm, tmp)
-    sim.initialise()  # loads the kernels; the relative criterion gets its |a_old|
-    best = math.inf
-    for _ in range(repeats):
-        before = sim.timers.total.get("gravity", 0.0)
-        sim.evaluate(sim.store["vel"], None)
-        best = min(best, sim.domain.max(sim.timers.total["gravity"] - before))
+    # loads the kernels; the relative criterion gets its |a_old|
+    measure.warm(sim.initialise)
+    _, best = measure.timed(lambda: sim.evaluate(sim.store["vel"], None), repeats=repeats,
+                            clock=lambda: sim.timers.total.get("gravity", 0.0),
+                            agree=sim.domain.max)
     sim.output.close()
     n = sim.domain.n_total()
     return {"particles": n, "steps": 0, "wall_s": best, "s_per_update": best / n,
@@ -295,15 +291,14 @@ MEASURES = {"sod": _measure_sod, "sedov": _measure_sedov, "evrard": _measure_evr
 
 def _run_under_mpirun(case: Case, ranks: int) -> dict:
     """The case in a fresh ``mpirun -n ranks`` job (as ``parsph bench --scaling`` does)."""
-    mpirun = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-    if mpirun is None:
+    from parsph.parallel.launch import mpirun, run_ranks
+
+    if mpirun() is None:
         raise ParsphError("--ranks needs mpirun on the PATH")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "case.json")
-        cmd = [mpirun, "--oversubscribe", "-n", str(ranks), sys.executable, "-m", "parsph.study",
-               json.dumps(asdict(case)), out]
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        proc = run_ranks(ranks, [sys.executable, "-m", "parsph.study", json.dumps(asdict(case)),
+                                 out])
         if proc.returncode != 0:
             return {"failed": (proc.stderr.strip().splitlines() or ["mpirun failed"])[-1]}
         with open(out) as f:

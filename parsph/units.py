@@ -64,10 +64,6 @@ class Units:
         return self.length_cm / self.time_s
 
     @property
-    def density_g_cm3(self) -> float:
-        return self.mass_g / self.length_cm**3
-
-    @property
     def energy_per_mass_cgs(self) -> float:
         """erg / g of one code unit of specific internal energy (velocity^2)."""
         return self.velocity_cm_s**2

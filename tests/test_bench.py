@@ -50,3 +50,29 @@ def test_volume_model_recovers_its_laws():
     row = next(r for r in m["projection"] if r["particles"] == 10**8 and r["ranks"] == 256)
     assert abs(row["p2p_MB"] - 5e3 * (1e8 / 256) ** (2 / 3) / 1e6) < 1e-9
     assert abs(row["compute_seconds"] - 1e8 / 256 * 10e-6) < 1e-9
+
+
+def test_launch_spells_one_mpirun_command():
+    """One rank runs the command as it is; more ranks go through mpirun, oversubscribed,
+    with OpenMPI's root consent in the environment."""
+    from parsph.parallel import launch
+
+    argv = ["python", "-m", "parsph", "bench", "plummer"]
+    assert launch.mpirun_command(1, argv) == argv
+    if launch.mpirun() is not None:
+        cmd = launch.mpirun_command(3, argv)
+        assert cmd[1:4] == ["--oversubscribe", "-n", "3"] and cmd[4:] == argv
+    env = launch.launch_env({"X_EXTRA": "1"})
+    assert env["OMPI_ALLOW_RUN_AS_ROOT"] == "1" and env["OMPI_ALLOW_RUN_AS_ROOT_CONFIRM"] == "1"
+    assert env["X_EXTRA"] == "1"
+
+
+def test_timed_keeps_the_fastest_and_the_last_result():
+    from parsph import measure
+
+    ticks = iter([0.0, 5.0, 10.0, 12.0, 20.0, 27.0])  # calls taking 5, 2 and 7 s
+    calls = []
+    result, best = measure.timed(lambda: calls.append(1) or len(calls), repeats=3,
+                                 clock=lambda: next(ticks), agree=lambda s: 10 * s)
+    assert (result, best) == (3, 20.0)
+    assert measure.warm(lambda: None) >= 0.0

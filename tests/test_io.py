@@ -13,9 +13,12 @@ from parsph.engine import Simulation
 from parsph.io.diagnostics import conserved
 from parsph.errors import RunError, SceneError
 from parsph.io.checkpoint import read_checkpoint
+from parsph.parallel import launch
 from parsph.scene import load_scene
 
 PARSPH = [sys.executable, "-m", "parsph"]
+#: the command line with a fault patched in (see tests/faults.py)
+FAULTS = [sys.executable, os.path.join(os.path.dirname(__file__), "faults.py")]
 
 
 def sim_of(name, sets, out):
@@ -229,18 +232,15 @@ def test_sigkill_of_one_rank_mid_write(tmp_path):
     """Kill -9 one of two ranks while a snapshot is half written: the job ends
     within 30 s with a non-zero status, and every file under a final name is
     complete."""
-    import shutil
     import time
 
-    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-    if exe is None:
+    if launch.mpirun() is None:
         pytest.skip("no mpirun")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               PARSPH_FAULT_WRITE_DELAY="2")
-    job = subprocess.Popen([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph",
-                            "run", "sedov", "--set", "initial.n=16", "--set", "run.max_steps=50",
-                            "--set", "run.output_every_steps=1", "--out", str(tmp_path), "--quiet"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    job = launch.start_ranks(2, FAULTS + ["--write-delay", "2", "--", "run", "sedov", "--set",
+                                          "initial.n=16", "--set", "run.max_steps=50", "--set",
+                                          "run.output_every_steps=1", "--out", str(tmp_path),
+                                          "--quiet"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         deadline = time.time() + 120
         while not (tmp_path / ".snap_0001.h5.tmp").exists():
@@ -269,18 +269,13 @@ def test_sigkill_of_one_rank_mid_write(tmp_path):
 def test_exception_on_one_rank_ends_the_job(tmp_path):
     """An exception on rank 1 only: the job ends within seconds, non-zero, with
     that rank's message (no rank left waiting in a collective)."""
-    import shutil
     import time
 
-    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-    if exe is None:
+    if launch.mpirun() is None:
         pytest.skip("no mpirun")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               PARSPH_FAULT_RAISE="1:5")
     t0 = time.time()
-    p = subprocess.run([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph", "run",
-                        "sod", "--out", str(tmp_path), "--quiet"], capture_output=True, text=True,
-                       env=env, timeout=120)
+    p = launch.run_ranks(2, FAULTS + ["--raise", "1:5", "--", "run", "sod", "--out",
+                                      str(tmp_path), "--quiet"], timeout=120)
     assert p.returncode != 0
     assert "injected fault on rank 1 at step 5" in p.stderr
     assert time.time() - t0 < 60
@@ -302,15 +297,10 @@ def test_gathered_write_without_parallel_hdf5(tmp_path, monkeypatch):
 
 def test_unwritable_output_on_two_ranks_stops_both(tmp_path):
     """Only rank 0 creates the folder; its failure must stop rank 1 too (no hang)."""
-    import shutil
-
-    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
-    if exe is None:
+    if launch.mpirun() is None:
         pytest.skip("no mpirun")
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    p = subprocess.run([exe, "--oversubscribe", "-n", "2", sys.executable, "-m", "parsph", "run",
-                        "sod", "--out", str(blocker / "run"), "--quiet"], capture_output=True,
-                       text=True, env=env, timeout=120)
+    p = launch.run_ranks(2, PARSPH + ["run", "sod", "--out", str(blocker / "run"), "--quiet"],
+                         timeout=120)
     assert p.returncode == 3 and p.stderr.count("cannot create the output folder") == 1

@@ -27,16 +27,6 @@ from parsph.particles import FIELDS
 PARALLEL_HDF5 = bool(h5py.get_config().mpi)
 _warned = False
 
-#: (length, mass, time) exponents of each dataset, for the cgs conversion factors
-_UNIT_DIMS = {
-    "Coordinates": (1, 0, 0), "Velocities": (1, 0, -1), "Masses": (0, 1, 0),
-    "ParticleIDs": (0, 0, 0), "Accelerations": (1, 0, -2), "SmoothingLength": (1, 0, 0),
-    "Density": (-3, 1, 0), "Pressure": (-1, 1, -2), "SoundSpeed": (1, 0, -1),
-    "InternalEnergy": (2, 0, -2), "InternalEnergyRate": (2, 0, -3),
-    "VelocityDivergence": (0, 0, -1), "VelocityCurl": (0, 0, -1), "BalsaraSwitch": (0, 0, 0),
-    "Potential": (2, 0, -2), "GravAccelerations": (1, 0, -2),
-}
-
 
 def snapshot_fields(store_names) -> list[tuple[str, str]]:
     """(store field, dataset name) pairs written for a store with these fields."""
@@ -65,7 +55,6 @@ def collective_file(path: Path, domain):
         elif domain.is_root:
             f = h5py.File(tmp, "w")
         yield f, parallel
-        _fault_delay()
         ok = True
     finally:
         if f is not None:
@@ -79,16 +68,6 @@ def collective_file(path: Path, domain):
             elif tmp.exists():
                 tmp.unlink()
         domain.barrier()
-
-
-def _fault_delay() -> None:
-    """Test hook: PARSPH_FAULT_WRITE_DELAY seconds of sleep with a file half written,
-    so the tests can kill a rank mid-write."""
-    delay = float(os.environ.get("PARSPH_FAULT_WRITE_DELAY", "0") or 0)
-    if delay > 0:
-        import time
-
-        time.sleep(delay)
 
 
 def _fsync(path: Path) -> None:
@@ -127,14 +106,15 @@ def write_slabs(f, parallel: bool, domain, group: str, arrays: dict[str, np.ndar
                 d.attrs[k] = v
 
 
-def write_snapshot(path: Path, sim, group_extra=None) -> None:
-    """Collective call: every rank writes its slab of every active field."""
-    s, units = sim.store, sim.units
+def write_snapshot(path: Path, run, group_extra=None) -> None:
+    """Collective call: every rank writes its slab of every active field of ``run``
+    (a :class:`parsph.engine.views.RunView`)."""
+    s, units = run.store, run.units
     arrays = {ds: s[name] for name, ds in snapshot_fields(s.names)}
-    with collective_file(path, sim.domain) as (f, parallel):
+    with collective_file(path, run.domain) as (f, parallel):
         if f is not None:
-            _header(f, sim, sim.domain.n_total(), units)
-        write_slabs(f, parallel, sim.domain, "PartType0", arrays,
+            _header(f, run, run.domain.n_total(), units)
+        write_slabs(f, parallel, run.domain, "PartType0", arrays,
                     lambda ds: _dataset_attrs(ds, units))
         if group_extra is not None:
             group_extra(f, parallel)
@@ -143,8 +123,9 @@ def write_snapshot(path: Path, sim, group_extra=None) -> None:
 def _dataset_attrs(ds: str, units) -> dict:
     """EAGLE-style attributes: pynbody reads the unit tokens U_L, U_M, U_T from
     VarDescription and checks them against CGSConversionFactor."""
-    L, M, T = _UNIT_DIMS.get(ds, (0, 0, 0))
-    doc = next(v.doc for v in FIELDS.values() if v.dataset == ds)
+    spec = next(v for v in FIELDS.values() if v.dataset == ds)
+    L, M, T = spec.dims
+    doc = spec.doc
     tokens = " ".join(f"{u}^{e}" if e != 1 else u
                       for u, e in (("U_M", M), ("U_L", L), ("U_T", T)) if e != 0)
     return {"CGSConversionFactor": units.length_cm**L * units.mass_g**M * units.time_s**T,
@@ -152,15 +133,15 @@ def _dataset_attrs(ds: str, units) -> dict:
             "VarDescription": f"{doc} [{tokens}]" if tokens else doc}
 
 
-def _header(f: h5py.File, sim, n: int, units) -> None:
+def _header(f: h5py.File, run, n: int, units) -> None:
     h = f.create_group("Header").attrs
-    d = sim.scene.domain
+    d = run.scene.domain
     box = max((d.box_hi[k] - d.box_lo[k]) for k in range(3)) if any(d.periodic) else 0.0
     h["NumPart_ThisFile"] = np.array([n, 0, 0, 0, 0, 0], dtype=np.uint32)
     h["NumPart_Total"] = np.array([n & 0xFFFFFFFF, 0, 0, 0, 0, 0], dtype=np.uint32)
     h["NumPart_Total_HighWord"] = np.array([n >> 32, 0, 0, 0, 0, 0], dtype=np.uint32)
     h["MassTable"] = np.zeros(6)
-    h["Time"] = float(sim.t)
+    h["Time"] = float(run.t)
     h["Redshift"] = 0.0
     h["BoxSize"] = float(box)
     h["NumFilesPerSnapshot"] = 1
@@ -168,7 +149,7 @@ def _header(f: h5py.File, sim, n: int, units) -> None:
     h["OmegaLambda"] = 0.0
     h["HubbleParam"] = 1.0
     h["Dimension"] = int(d.dim)
-    h["Step"] = int(sim.step_count)
+    h["Step"] = int(run.step_count)
     for flag in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback"):
         h[flag] = 0
     h["Flag_DoublePrecision"] = 1
@@ -178,8 +159,8 @@ def _header(f: h5py.File, sim, n: int, units) -> None:
     p = f.create_group("Parameters")
     for k, v in units.gadget_attributes().items():
         p.attrs[k] = v
-    p.attrs["scene_json"] = json.dumps(sim.scene.source, sort_keys=True)
-    for table, values in sorted(sim.scene.source.items()):
+    p.attrs["scene_json"] = json.dumps(run.scene.source, sort_keys=True)
+    for table, values in sorted(run.scene.source.items()):
         if isinstance(values, dict):
             g = p.create_group(table)
             for key, val in sorted(values.items()):
