@@ -1,8 +1,10 @@
 """The effect interface and the assembly of a scene's pipeline.
 
 An effect is a small class chosen by a scene table. It declares the fields it
-allocates, what it reads, what each of its stages writes (the engine shares
-those values with the other ranks after the stage), and offers:
+allocates, what it reads (``reads``; of its neighbours: ``neighbour_reads``,
+which decides what the ghosts of other ranks bring), what each of its stages
+writes (the engine shares those values with the other ranks after the stage),
+and offers:
 
 * ``prepare(ctx)``   set options other stages may use (e.g. viscosity pair terms),
 * ``stages()``       {stage name: callable(ctx)}, run in ``STAGE_ORDER``,
@@ -53,6 +55,9 @@ class Effect:
     table: ClassVar[str] = ""
     fields: tuple[str, ...] = ()
     reads: tuple[str, ...] = ()
+    #: fields it reads of its neighbours j: on several ranks the ghosts bring them
+    #: (at entry to the work store, or refreshed after the stage that writes them)
+    neighbour_reads: tuple[str, ...] = ()
     writes: dict[str, tuple[str, ...]] = {}
     #: fields the effect adds into (zeroed before the stages, shared after the last)
     accumulates: tuple[str, ...] = ()

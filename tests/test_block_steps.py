@@ -146,12 +146,14 @@ def test_gravity_only_limiter_uses_walk_groups(tmp_path, monkeypatch):
 
     checked = []
     wake = BlockLeapfrog._wake
+    runs = []  # the simulation whose context the check reads
 
-    def checked_wake(self, sim, want, now, tick):
-        wake(self, sim, want, now, tick)
-        s, f = sim.store, sim.ctx.forest
+    def checked_wake(self, stepping, want, now, tick):
+        wake(self, stepping, want, now, tick)
+        ctx = runs[0].ctx
+        s, f = stepping.store, ctx.forest
         new = np.full(s.n, TICKS, np.int64)
-        new[sim.ctx.targets] = want
+        new[ctx.targets] = want
         for a, b in walk_groups(f.leaf, f.start, f.end, f.next, 0, s.n, GROUP_SIZE):
             m = new[a:b].min()
             length = s["tick_end"][a:b] - s["tick_begin"][a:b]
@@ -160,6 +162,7 @@ def test_gravity_only_limiter_uses_walk_groups(tmp_path, monkeypatch):
 
     monkeypatch.setattr(BlockLeapfrog, "_wake", checked_wake)
     sim = _initialised("plummer", ["initial.n=2000", "integrator.block_levels=4"], tmp_path)
+    runs.append(sim)
     for _ in range(2):
         sim.step()
     assert len(checked) > 4 and 0 < min(checked) < sim.store.n

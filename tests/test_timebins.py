@@ -19,6 +19,6 @@ def test_particle_steps_give_the_run_step(run):
     crit = sim.particle_timesteps()
     assert {"force", "cooling"} <= set(crit) and any(k.startswith("gravity") for k in crit)
     assert all(v.shape == (sim.store.n,) and np.all(v > 0) for v in crit.values())
-    sim.dt_next = 0.0
+    sim.clock.dt_next = 0.0
     want = min(float(v.min()) for v in crit.values())
     assert sim.timestep() == min(want, sim.scene.integrator.dt_max or np.inf)

@@ -77,11 +77,11 @@ class BlockLeapfrog:
         self.woken = 0  # steps cut short by the limiter in the last cycle
 
     # ---- one cycle -------------------------------------------------------
-    def cycle(self, sim, t_left: float) -> float:
+    def cycle(self, run, t_left: float) -> float:
         """Advance every particle by one cycle (at most t_left); returns its length."""
-        dom = sim.domain
-        sim.sort_and_build()
-        dts = self._criteria(sim)
+        dom = run.domain
+        run.sort_and_build()
+        dts = self._criteria(run)
         shortest = dom.min(float(dts.min(initial=np.inf)))
         longest = dom.max(float(dts.max(initial=0.0)))
         # the longest step (the particles that take it are then on the top level), at
@@ -93,104 +93,103 @@ class BlockLeapfrog:
             cycle = min(cycle, self.scene.integrator.dt_max)
         self.length, tick = cycle, cycle / TICKS
         length = level_lengths(dts, cycle)
-        length = np.minimum(length, floor_pow2(self.ratio * sim.neighbour_min(length)))
-        sim.check_dt(dom.min(float(length.min(initial=TICKS))) * tick)
-        s = sim.store
+        length = np.minimum(length, floor_pow2(self.ratio * run.neighbour_min(length)))
+        run.check_dt(dom.min(float(length.min(initial=TICKS))) * tick)
+        s = run.store
         s["tick_begin"] = 0
         s["tick_end"] = length
-        self._kick(sim, np.arange(s.n), length, tick)  # opening half kicks
+        self._kick(run, np.arange(s.n), length, tick)  # opening half kicks
         now = 0
         self.updates = self.substeps = self.woken = 0
         while now < TICKS:
-            s = sim.store
+            s = run.store
             nxt = int(dom.min(int(s["tick_end"].min(initial=TICKS))))
-            self._drift(sim, (nxt - now) * tick)
+            self._drift(run, (nxt - now) * tick)
             now = nxt
-            sim.sort_and_build()
-            s = sim.store
+            run.sort_and_build()
+            s = run.store
             active = np.flatnonzero(s["tick_end"] == now)
-            self._predict(sim, now, tick)
-            sim.evaluate(s["vpred"], s["upred"] if self.energy else None,
+            self._predict(run, now, tick)
+            run.evaluate(s["vpred"], s["upred"] if self.energy else None,
                          None if active.size == s.n else active)
             self.updates += active.size
             self.substeps += 1
-            self._kick(sim, active, s["tick_end"][active] - s["tick_begin"][active], tick)
-            self._after_substep(sim, active, tick)
+            self._kick(run, active, s["tick_end"][active] - s["tick_begin"][active], tick)
+            self._after_substep(run, active, tick)
             if now < TICKS:
-                self._new_steps(sim, active, now, tick)
+                self._new_steps(run, active, now, tick)
         return cycle
 
     # ---- pieces ----------------------------------------------------------
-    def _criteria(self, sim) -> np.ndarray:
+    def _criteria(self, run) -> np.ndarray:
         """Each own particle's largest stable step (the smallest criterion)."""
-        dts = list(sim.particle_timesteps().values())
-        n = sim.store.n
+        dts = list(run.criteria().values())
+        n = run.store.n
         return np.minimum.reduce(dts) if dts else np.full(n, np.inf)
 
-    def _drift(self, sim, dt: float) -> None:
+    def _drift(self, run, dt: float) -> None:
         """Positions, and (with hydro) density and h by the continuity equation
         d ln rho / dt = -div v, so that inactive neighbours are seen near their
         present state (the active ones get theirs anew)."""
-        s = sim.store
-        with sim.timers("integrate"):
+        s = run.store
+        with run.timers("integrate"):
             s["pos"] += dt * s["vel"]
-            sim.wrap_periodic(s["pos"])
+            run.wrap_periodic(s["pos"])
             if "divv" in s:
                 grow = np.exp(-dt * s["divv"])
                 s["rho"] *= grow
                 s["h"] *= grow ** (-1.0 / self.scene.domain.dim)
 
-    def _kick(self, sim, rows: np.ndarray, length: np.ndarray, tick: float) -> None:
+    def _kick(self, run, rows: np.ndarray, length: np.ndarray, tick: float) -> None:
         """Half kicks of ``rows`` over steps of ``length`` ticks."""
-        s = sim.store
+        s = run.store
         half = 0.5 * length * tick
-        with sim.timers("integrate"):
+        with run.timers("integrate"):
             s["vel"][rows] += half[:, None] * s["acc"][rows]
             if self.energy:
                 s["u"][rows] += half * s["du"][rows]
 
-    def _predict(self, sim, now: int, tick: float) -> None:
+    def _predict(self, run, now: int, tick: float) -> None:
         """vpred, upred: every particle at tick ``now`` from its half-step values."""
-        s = sim.store
-        with sim.timers("integrate"):
+        s = run.store
+        with run.timers("integrate"):
             ahead = (now - 0.5 * (s["tick_begin"] + s["tick_end"])) * tick
             s["vpred"] = s["vel"] + ahead[:, None] * s["acc"]
             if self.energy:
                 s["upred"] = s["u"] + ahead * s["du"]
 
-    def _after_substep(self, sim, active: np.ndarray, tick: float) -> None:
+    def _after_substep(self, run, active: np.ndarray, tick: float) -> None:
         """The effects' hooks for the particles whose steps just ended."""
-        s = sim.store
+        s = run.store
         dt = (s["tick_end"][active] - s["tick_begin"][active]) * tick
-        for e in sim.effects:
-            e.after_particle_steps(sim.ctx, active, dt)
+        run.after_particle_steps(active, dt)
 
-    def _new_steps(self, sim, active: np.ndarray, now: int, tick: float) -> None:
+    def _new_steps(self, run, active: np.ndarray, now: int, tick: float) -> None:
         """New steps for the active particles (their criteria, at most block_ratio
         times any neighbour's step, on a grid that meets ``now``), the wake-ups of
         their neighbours and their opening kicks."""
-        s = sim.store
-        want = level_lengths(self._criteria(sim)[active], self.length)
-        cap = sim.list_min(s["tick_end"] - s["tick_begin"])
+        s = run.store
+        want = level_lengths(self._criteria(run)[active], self.length)
+        cap = run.list_min(s["tick_end"] - s["tick_begin"])
         want = np.minimum(want, floor_pow2(self.ratio * cap))
         want = np.minimum(want, lowest_bit(now))
-        sim.check_dt(sim.domain.min(float(want.min(initial=TICKS))) * tick)
+        run.check_dt(run.domain.min(float(want.min(initial=TICKS))) * tick)
         s["tick_begin"][active] = now
         s["tick_end"][active] = now + want
-        self._wake(sim, want, now, tick)
-        self._kick(sim, active, want, tick)  # opening half kicks
+        self._wake(run, want, now, tick)
+        self._kick(run, active, want, tick)  # opening half kicks
 
-    def _wake(self, sim, want: np.ndarray, now: int, tick: float) -> None:
+    def _wake(self, run, want: np.ndarray, now: int, tick: float) -> None:
         """Cut the steps of inactive particles that are more than block_ratio times
         an active neighbour's new step: they end at that neighbour's next boundary."""
-        s = sim.store
-        shortest = sim.scatter_min(want)
+        s = run.store
+        shortest = run.scatter_min(want)
         end = np.minimum(s["tick_end"], now + shortest)
         woken = (s["tick_begin"] < now) & (end < s["tick_end"]) & \
             (s["tick_end"] - s["tick_begin"] > self.ratio * shortest)
         rows = np.flatnonzero(woken)
         if rows.size:
             # the opening kick was for the whole step: take back the part past the new end
-            self._kick(sim, rows, end[rows] - s["tick_end"][rows], tick)
+            self._kick(run, rows, end[rows] - s["tick_end"][rows], tick)
             s["tick_end"][rows] = end[rows]
         self.woken += rows.size

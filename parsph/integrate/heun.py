@@ -24,42 +24,42 @@ class Heun:
         self.energy = scene.energy_equation
         self.tol = scene.integrator.tolerance
 
-    def step(self, sim, dt: float) -> tuple[bool, float]:
-        s = sim.store
+    def step(self, run, dt: float) -> tuple[bool, float]:
+        s = run.store
         keep = ["pos", "vel", "acc", "h"] + (["u", "du"] if self.energy else [])
         saved = {k: s[k].copy() for k in keep}
         x0, v0, a0 = saved["pos"], saved["vel"], saved["acc"]
-        with sim.timers("integrate"):
+        with run.timers("integrate"):
             s["pos"] = x0 + dt * v0
-            sim.wrap_periodic(s["pos"])
+            run.wrap_periodic(s["pos"])
             s["vpred"] = v0 + dt * a0
             if self.energy:
                 s["upred"] = saved["u"] + dt * saved["du"]
-        sim.evaluate(s["vpred"], s["upred"] if self.energy else None)
-        with sim.timers("integrate"):
+        run.evaluate(s["vpred"], s["upred"] if self.energy else None)
+        with run.timers("integrate"):
             x_star_unwrapped = x0 + dt * v0
             x1 = x0 + 0.5 * dt * (v0 + s["vpred"])
             v1 = v0 + 0.5 * dt * (a0 + s["acc"])
             h = saved["h"]
-            own = sim.domain.owned
+            own = run.domain.owned
             err = max(_rel(x1 - x_star_unwrapped, h, own), _rel((v1 - s["vpred"]) * dt, h, own))
             if self.energy:
                 u1 = saved["u"] + 0.5 * dt * (saved["du"] + s["du"])
                 err = max(err, float(np.max(np.abs(u1 - s["upred"])[own] / np.abs(u1[own]),
                                             initial=0.0)))
-            err = sim.domain.max(err)
+            err = run.domain.max(err)
             factor = 0.9 * np.sqrt(self.tol / err) if err > 0 else 2.0
         if err > self.tol:
             for k, arr in saved.items():
                 s[k] = arr
             return False, dt * max(0.2, min(factor, 0.9))
-        with sim.timers("integrate"):
+        with run.timers("integrate"):
             s["pos"] = x1
-            sim.wrap_periodic(s["pos"])
+            run.wrap_periodic(s["pos"])
             s["vel"] = v1
             if self.energy:
                 s["u"] = u1
-        sim.evaluate(s["vel"], s["u"] if self.energy else None)
+        run.evaluate(s["vel"], s["u"] if self.energy else None)
         return True, dt * min(2.0, factor)
 
 

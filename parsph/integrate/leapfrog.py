@@ -16,21 +16,21 @@ class Leapfrog:
         self.scene = scene
         self.energy = scene.energy_equation
 
-    def step(self, sim, dt: float) -> tuple[bool, float]:
+    def step(self, run, dt: float) -> tuple[bool, float]:
         """Advance by dt. Returns (accepted, suggested next dt or 0)."""
-        s = sim.store
+        s = run.store
         v, a = s["vel"], s["acc"]
-        with sim.timers("integrate"):
+        with run.timers("integrate"):
             v += 0.5 * dt * a
             if self.energy:
                 s["u"] += 0.5 * dt * s["du"]
             s["pos"] += dt * v
-            sim.wrap_periodic(s["pos"])
+            run.wrap_periodic(s["pos"])
             s["vpred"] = v + 0.5 * dt * a
             if self.energy:
                 s["upred"] = s["u"] + 0.5 * dt * s["du"]
-        sim.evaluate(s["vpred"], s["upred"] if self.energy else None)
-        with sim.timers("integrate"):
+        run.evaluate(s["vpred"], s["upred"] if self.energy else None)
+        with run.timers("integrate"):
             v += 0.5 * dt * s["acc"]
             if self.energy:
                 s["u"] += 0.5 * dt * s["du"]

@@ -29,14 +29,14 @@ def checkpoint_name(step: int) -> str:
     return f"checkpoint_{step:08d}.h5"
 
 
-def write_checkpoint(path: Path, sim) -> None:
+def write_checkpoint(path: Path, run) -> None:
     """Collective call: snapshot datasets, all store fields and the run state."""
-    state = json.dumps(sim.checkpoint_state(), sort_keys=True)
-    scene = json.dumps(sim.scene.source, sort_keys=True)
-    fields = {name: sim.store[name] for name in sim.store.names}
+    state = json.dumps(run.checkpoint_state(), sort_keys=True)
+    scene = json.dumps(run.scene.source, sort_keys=True)
+    fields = {name: run.store[name] for name in run.store.names}
 
     def extra(f, parallel):
-        write_slabs(f, parallel, sim.domain, "Checkpoint/fields", fields)
+        write_slabs(f, parallel, run.domain, "Checkpoint/fields", fields)
         if f is not None:
             g = f["Checkpoint"]
             g.attrs["format"] = FORMAT
@@ -44,7 +44,7 @@ def write_checkpoint(path: Path, sim) -> None:
             g.attrs["state_json"] = state
             g.attrs["scene_json"] = scene
 
-    write_snapshot(path, sim, group_extra=extra)
+    write_snapshot(path, run, group_extra=extra)
 
 
 def read_checkpoint(path: str | Path, part: tuple[int, int] = (0, 1)

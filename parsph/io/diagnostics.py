@@ -9,20 +9,19 @@ COLUMNS = ("step", "t", "dt", "E_kin", "E_therm", "E_tot", "px", "py", "pz", "Lx
 GRAVITY_COLUMNS = ("E_pot", "E_pot_int", "E_tot_int")
 
 
-def columns(sim) -> tuple[str, ...]:
-    return COLUMNS + (GRAVITY_COLUMNS if sim.scene.gravity is not None else ())
+def columns(run) -> tuple[str, ...]:
+    return COLUMNS + (GRAVITY_COLUMNS if run.scene.gravity is not None else ())
 
 
-def conserved(sim) -> dict[str, float]:
+def conserved(run) -> dict[str, float]:
     """Energies, linear and angular momentum of all particles (global sums)."""
-    s, own, dom = sim.store, sim.domain.owned, sim.domain
+    s, own, dom = run.store, run.domain.owned, run.domain
     m = s["mass"][own]
     x = s["pos"][own]
     v = s["vel"][own]
     local = np.zeros(10)
     local[0] = 0.5 * np.sum(m * np.einsum("ij,ij->i", v, v))
-    for e in sim.effects:
-        en = e.energies(sim.ctx)
+    for en in run.energies():
         local[1] += en.get("thermal", 0.0)
         local[8] += en.get("potential", 0.0)
         local[9] += en.get("potential_int", 0.0)

@@ -18,11 +18,14 @@ from parsph.timers import PHASES
 
 
 class RunOutput:
-    def __init__(self, sim, out_dir, quiet: bool = False, overwrite: bool = True) -> None:
-        self.sim = sim
-        self.root = sim.domain.is_root
+    """The outputs of one run; ``run`` is its read-only face
+    (:class:`parsph.engine.views.RunView`)."""
+
+    def __init__(self, run, out_dir, quiet: bool = False, overwrite: bool = True) -> None:
+        self.run = run
+        self.root = run.domain.is_root
         self.quiet = quiet or not self.root
-        self.dir = Path(out_dir) if out_dir is not None else Path("runs") / sim.scene.run.name
+        self.dir = Path(out_dir) if out_dir is not None else Path("runs") / run.scene.run.name
         if not overwrite and (any(self.dir.glob("snap_*.h5")) or (self.dir / "diagnostics.csv").exists()):
             raise RunError(f"the output folder '{self.dir}' already holds a run: choose another "
                            "--out, or pass --overwrite to replace it")
@@ -45,7 +48,7 @@ class RunOutput:
             print(text, flush=True)
 
     def datasets(self) -> list[str]:
-        return [ds for _, ds in snapshot_fields(self.sim.fields)]
+        return [ds for _, ds in snapshot_fields(self.run.fields)]
 
     def _open_csv(self, name: str, header) -> csv.writer:
         """A CSV log with a header row; on a restart, appended to without one."""
@@ -71,30 +74,30 @@ class RunOutput:
 
     # ---- lifecycle --------------------------------------------------------
     def start(self, first_eval_seconds: float) -> None:
-        sim = self.sim
+        run = self.run
         problem = None
         if self.root:
             try:
                 self.dir.mkdir(parents=True, exist_ok=True)
-                (self.dir / "scene.json").write_text(_json(sim.scene.source))
-                self.columns = columns(sim)
+                (self.dir / "scene.json").write_text(_json(run.scene.source))
+                self.columns = columns(run)
                 self.diag = self._open_csv("diagnostics.csv", self.columns)
                 self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
             except OSError as exc:
                 problem = f"cannot create the output folder '{self.dir}': {exc.strerror}"
         # every rank learns whether the folder exists, and they stop together if not
-        problem = sim.domain.bcast(problem)
+        problem = run.domain.bcast(problem)
         if problem:
             raise RunError(problem)
-        p = sim.pipeline()
-        self.log(f"parsph: scene '{sim.scene.run.name}', {sim.store.n} particles, "
-                 f"{sim.domain.size} rank(s), dim {sim.scene.domain.dim}, output in {self.dir}")
+        p = run.pipeline()
+        self.log(f"parsph: scene '{run.scene.run.name}', {run.store.n} particles, "
+                 f"{run.domain.size} rank(s), dim {run.scene.domain.dim}, output in {self.dir}")
         self.log("  effects: " + ", ".join(p["effects"]) + f"; integrator {p['integrator']}")
-        rp = sim.scene.run
+        rp = run.scene.run
         if self.restart_from is not None:
-            self.log(f"  restarted from {self.restart_from} at step {sim.step_count}, "
-                     f"t = {sim.t:.6g}")
-            self.last = conserved(sim)
+            self.log(f"  restarted from {self.restart_from} at step {run.step_count}, "
+                     f"t = {run.t:.6g}")
+            self.last = conserved(run)
         else:
             self.log(f"  first force evaluation {first_eval_seconds:.2f} s "
                      "(includes numba compilation unless cached)")
@@ -109,34 +112,34 @@ class RunOutput:
                              bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]")
 
     def next_stop(self, t: float) -> float:
-        return min(self.sim.scene.run.t_end, self.next_time) if self.next_time > t else \
-            self.sim.scene.run.t_end
+        return min(self.run.scene.run.t_end, self.next_time) if self.next_time > t else \
+            self.run.scene.run.t_end
 
     def after_step(self, step_seconds: float) -> None:
-        sim, rp = self.sim, self.sim.scene.run
+        run, rp = self.run, self.run.scene.run
         self.step_seconds += step_seconds
-        with sim.timers("diagnostics"):
-            self._diagnostics_row(sim.dt_history[-1])
+        with run.timers("diagnostics"):
+            self._diagnostics_row(run.dt_history[-1])
         if self.root:
-            st = sim.timers.step
-            self.timing.writerow([sim.step_count, f"{sim.t:.10g}", f"{sim.dt_history[-1]:.6g}",
+            st = run.timers.step
+            self.timing.writerow([run.step_count, f"{run.t:.10g}", f"{run.dt_history[-1]:.6g}",
                                   f"{step_seconds:.6f}"] + [f"{st.get(p, 0.0):.6f}" for p in PHASES])
-        if sim.step_count % rp.log_every == 0:
-            st = sim.timers.step
+        if run.step_count % rp.log_every == 0:
+            st = run.timers.step
             top = sorted(((v, k) for k, v in st.items() if v > 0), reverse=True)[:4]
             phases = " ".join(f"{k} {100 * v / max(step_seconds, 1e-12):.0f}%" for v, k in top)
-            it, block = sim.integrator, ""
+            it, block = run.integrator, ""
             if it.block:  # a step is a cycle
-                active = it.updates / max(sim.store.n * it.substeps, 1)
+                active = it.updates / max(run.store.n * it.substeps, 1)
                 block = f"  | {it.substeps} substeps, {active:.0%} active, {it.woken} woken"
-            self.log(f"step {sim.step_count:6d}  t {sim.t:.6g}  dt {sim.dt_history[-1]:.3e}  "
+            self.log(f"step {run.step_count:6d}  t {run.t:.6g}  dt {run.dt_history[-1]:.3e}  "
                      f"{step_seconds * 1e3:8.1f} ms  | {phases}{block}")
         if self._bar is not None:
-            self._bar.update(sim.t - self._bar.n)
-        hit_time = sim.t >= self.next_time * (1 - 1e-12) and self.next_time <= rp.t_end
-        hit_step = rp.output_every_steps and sim.step_count % rp.output_every_steps == 0
+            self._bar.update(run.t - self._bar.n)
+        hit_time = run.t >= self.next_time * (1 - 1e-12) and self.next_time <= rp.t_end
+        hit_step = rp.output_every_steps and run.step_count % rp.output_every_steps == 0
         if hit_time:
-            while self.next_time <= sim.t * (1 + 1e-12):
+            while self.next_time <= run.t * (1 + 1e-12):
                 self.next_time = self.next_time + rp.output_every if rp.output_every > 0 \
                     else math.inf
         if rp.snapshots and (hit_time or hit_step):
@@ -144,8 +147,8 @@ class RunOutput:
 
     def close(self, final_snapshot: bool = True) -> None:
         """Close the logs; after a normal end also write the final snapshot (collective)."""
-        sim = self.sim
-        if final_snapshot and sim.scene.run.snapshots and self.last_snap_step != sim.step_count:
+        run = self.run
+        if final_snapshot and run.scene.run.snapshots and self.last_snap_step != run.step_count:
             self._snapshot()
         if self._bar is not None:
             self._bar.close()
@@ -156,34 +159,34 @@ class RunOutput:
 
     def write_status(self, stopped: str, checkpoint: Path | None) -> None:
         """run_status.json: why the run stopped, for job scripts that chain restarts."""
-        sim = self.sim
+        run = self.run
         if not self.root:
             return
-        status = {"stopped": stopped, "t": sim.t, "t_end": sim.scene.run.t_end,
-                  "step": sim.step_count, "checkpoint": str(checkpoint) if checkpoint else None}
+        status = {"stopped": stopped, "t": run.t, "t_end": run.scene.run.t_end,
+                  "step": run.step_count, "checkpoint": str(checkpoint) if checkpoint else None}
         tmp = self.dir / ".run_status.json.tmp"
         tmp.write_text(_json(status))
         tmp.replace(self.dir / "run_status.json")
 
     def summary(self, wall: float, rate: float) -> None:
-        sim = self.sim
-        steps = max(sim.step_count, 1)
-        self.log(f"done: {sim.step_count} steps to t = {sim.t:.6g} in {wall:.2f} s; "
+        run = self.run
+        steps = max(run.step_count, 1)
+        self.log(f"done: {run.step_count} steps to t = {run.t:.6g} in {wall:.2f} s; "
                  f"{rate:,.0f} particle updates/s (steps only)")
         self.log(f"  {'phase':<12}{'total s':>10}{'share':>8}{'ms/step':>10}")
-        for phase, tot, share in sim.timers.summary_rows(wall):
+        for phase, tot, share in run.timers.summary_rows(wall):
             self.log(f"  {phase:<12}{tot:>10.3f}{share:>7.1f}%{1e3 * tot / steps:>10.2f}")
         self._rank_accounting(steps)
 
     def _rank_accounting(self, steps: int) -> None:
         """Per rank: particles, ghosts and imported tree nodes (means per step),
         cost (interactions of the last evaluation), exchange volume; collective."""
-        sim = self.sim
-        dom = sim.domain
+        run = self.run
+        dom = run.domain
         tot = dom.exchange_totals
         rows = dom.allgather((dom.owned_count(), tot.get("ghosts", 0) / steps,
                               tot.get("imported nodes", 0) / steps,
-                              int(sim.store["cost"].sum()), dom.bytes_sent / steps,
+                              int(run.store["cost"].sum()), dom.bytes_sent / steps,
                               dom.bytes_received / steps))
         if dom.size == 1:
             return
@@ -195,79 +198,79 @@ class RunOutput:
         cost = np.array([row[3] for row in rows], dtype=float)
         if cost.mean() > 0:
             self.log(f"  load imbalance (max/mean of cost): {cost.max() / cost.mean():.3f}; "
-                     f"{sim.decomp.rebalances} rebalance(s), "
+                     f"{run.rebalances} rebalance(s), "
                      f"{tot.get('migrated', 0) / steps:.0f} particles migrated per step")
 
     # ---- outputs --------------------------------------------------------
     def _snapshot(self) -> None:
-        sim = self.sim
-        with sim.timers("io"):
+        run = self.run
+        with run.timers("io"):
             path = self.dir / f"snap_{self.snap_index:04d}.h5"
             try:
-                write_snapshot(path, sim)
+                write_snapshot(path, run)
             except OSError as exc:
                 raise RunError(f"writing snapshot {path} failed: {exc}") from None
             self.snap_index += 1
-            self.last_snap_step = sim.step_count
+            self.last_snap_step = run.step_count
 
     def checkpoint_due(self) -> bool:
         """Step or wall-clock cadence of [checkpoint]; rank 0's clock decides for all."""
-        cp, sim = self.sim.scene.checkpoint, self.sim
-        due = bool(cp.every_steps) and sim.step_count % cp.every_steps == 0
+        cp, run = self.run.scene.checkpoint, self.run
+        due = bool(cp.every_steps) and run.step_count % cp.every_steps == 0
         if cp.every_minutes > 0:
             late = self.root and time.monotonic() - self.last_checkpoint_wall >= 60 * cp.every_minutes
-            due = sim.domain.any(late) or due
+            due = run.domain.any(late) or due
         return due
 
     def checkpoint(self) -> Path:
         """Write a checkpoint now (collective) and keep the newest [checkpoint] keep."""
-        sim = self.sim
-        path = self.dir / checkpoint_name(sim.step_count)
-        with sim.timers("io"):
+        run = self.run
+        path = self.dir / checkpoint_name(run.step_count)
+        with run.timers("io"):
             try:
-                write_checkpoint(path, sim)
+                write_checkpoint(path, run)
             except OSError as exc:
                 raise RunError(f"writing checkpoint {path} failed ({exc}); the earlier "
                                "outputs are intact") from None
             if self.root:
-                prune_checkpoints(self.dir, sim.scene.checkpoint.keep)
+                prune_checkpoints(self.dir, run.scene.checkpoint.keep)
         self.last_checkpoint_wall = time.monotonic()
         return path
 
     def diagnostic_snapshot(self, kind: str) -> Path | None:
         """A snapshot of the state that stopped the run; None if it cannot be written."""
-        sim = self.sim
-        path = self.dir / f"diagnostic_{kind}_step{sim.step_count:08d}.h5"
+        run = self.run
+        path = self.dir / f"diagnostic_{kind}_step{run.step_count:08d}.h5"
         try:
-            write_snapshot(path, sim)
+            write_snapshot(path, run)
         except Exception:  # the diagnosis matters more than its snapshot
             return None
         return path
 
     def _diagnostics_row(self, dt: float) -> None:
-        sim = self.sim
-        c = conserved(sim)
+        run = self.run
+        c = conserved(run)
         self.last = c
         if self.root:
-            row = {"step": sim.step_count, "t": sim.t, "dt": dt, "wall": self.step_seconds, **c}
+            row = {"step": run.step_count, "t": run.t, "dt": dt, "wall": self.step_seconds, **c}
             self.diag.writerow([f"{row[k]:.16g}" if isinstance(row[k], float) else row[k]
                                 for k in self.columns])
 
     # ---- diagnoses ------------------------------------------------------
     def dt_collapse_message(self, dt: float, snap) -> str:
-        sim = self.sim
+        run = self.run
         return (f"the time step collapsed to {dt:.3e} (floor integrator.dt_min = "
-                f"{sim.scene.integrator.dt_min:.3e}) at step {sim.step_count}, t = {sim.t:.6g}; "
+                f"{run.scene.integrator.dt_min:.3e}) at step {run.step_count}, t = {run.t:.6g}; "
                 f"the smallest smoothing length is {self.last.get('h_min', 0):.3e} and the "
                 f"largest density {self.last.get('rho_max', 0):.3e}. "
                 + _snap_text(snap))
 
     def non_finite_message(self, bad, count: int, snap) -> str:
-        sim = self.sim
+        run = self.run
         name, _, pid, pos, h = bad
-        last = sim.dt_history[-1] if sim.dt_history else 0.0
+        last = run.dt_history[-1] if run.dt_history else 0.0
         return (f"non-finite values in field '{name}' of {count} particle(s) after step "
-                f"{sim.step_count} (t = {sim.t:.6g}, last dt {last:.3e}); the first is particle "
+                f"{run.step_count} (t = {run.t:.6g}, last dt {last:.3e}); the first is particle "
                 f"ID {pid} at {_vec(pos)} with h = {h:.3e}. " + _snap_text(snap))
 
 

@@ -143,6 +143,7 @@ class SPHDensity(Effect):
     name = "hydro.density"
     table = "hydro"
     reads = ("pos", "mass")
+    neighbour_reads = ("pos", "mass", "h", "vel")
 
     def __init__(self, scene) -> None:
         from parsph.kernels import KERNEL_CODES, SUPPORT, kernel_norm

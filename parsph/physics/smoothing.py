@@ -69,6 +69,7 @@ class SmoothingLength(Effect):
     table = "hydro"
     fields = ("h",)
     reads = ("pos",)
+    neighbour_reads = ("pos",)
     writes = {"smoothing": ("h",)}
 
     def __init__(self, scene) -> None:

@@ -42,15 +42,15 @@ def clustered(store, seed=3):
 
 def neighbour_ids(sim):
     """Per own particle (by id): the ids of its neighbour list, in list order."""
-    sim._enter_halo(None)
+    sim.ctx.enter_halo(None)
     ctx = sim.ctx
     d = next(e for e in sim.effects if e.name == "hydro.density")
     d.neighbours(ctx)
     ids = ctx.store["id"]
     out = {int(ids[i]): ids[ctx.nbr_idx[ctx.nbr_off[t]:ctx.nbr_off[t + 1]]]
            for t, i in enumerate(range(ctx.lo, ctx.hi))}
-    sim._leave_work()
-    return out, sim.halo.n_ghosts
+    sim.workstore.leave(sim.store, sim.ctx)
+    return out, sim.workstore.halo.n_ghosts
 
 
 @pytest.mark.mpi(min_size=2)
@@ -98,10 +98,10 @@ def test_load_balance_clustered(tmp_path_factory):
     before, after = first.max() / first.mean(), costs.max() / costs.mean()
     if COMM.Get_rank() == 0:
         print(f"cost imbalance at -n {COMM.Get_size()}: first split {before:.3f}, after "
-              f"rebalancing {after:.3f} ({sim.decomp.rebalances} rebalances)")
+              f"rebalancing {after:.3f} ({sim.order.decomp.rebalances} rebalances)")
     assert before > 1.2
     assert after < 1.1
-    assert sim.decomp.rebalances >= 2
+    assert sim.order.decomp.rebalances >= 2
 
 
 @pytest.mark.mpi(min_size=2)

@@ -1,0 +1,75 @@
+"""What a scene asks for, assembled: the fields to allocate, the initial
+particles (this rank's share), and the pipeline as ``parsph info`` shows it."""
+from __future__ import annotations
+
+import numpy as np
+
+from parsph.effects import STAGE_ORDER
+from parsph.ics import GENERATORS
+from parsph.parallel import Domain
+from parsph.particles import ParticleStore
+
+BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
+
+
+def declared_fields(scene, effects, integrator) -> list[str]:
+    """Every field of the run: the base ones, the effects' and the integrator's."""
+    names = list(BASE_FIELDS)
+    for e in effects:
+        names += [f for f in e.fields if f not in names]
+    wanted = integrator.fields if scene.energy_equation else \
+        [f for f in integrator.fields if f != "upred"]
+    names += [f for f in wanted if f not in names]
+    return names
+
+
+def initial_store(scene, fields: list[str], wrap) -> ParticleStore:
+    """The scene's initial particles, all of them (IDs in generation order)."""
+    gen = GENERATORS[scene.initial_kind]
+    data = gen.generate(scene.initial, scene)
+    n = data["pos"].shape[0]
+    store = ParticleStore(n, fields)
+    for k, v in data.items():
+        store[k] = v
+    if "id" not in data:
+        store["id"] = np.arange(n, dtype=np.int64)
+    store["cost"] = 1
+    wrap(store["pos"])
+    return store
+
+
+def my_share(store: ParticleStore, domain: Domain) -> ParticleStore:
+    """This rank's equal share of a full particle set (the first sort then
+    moves every particle to the rank of its domain)."""
+    P, r = domain.size, domain.rank
+    if P == 1:
+        return store
+    a, b = r * store.n // P, (r + 1) * store.n // P
+    return ParticleStore.from_arrays({k: v.copy() for k, v in store.rows(slice(a, b)).items()})
+
+
+def pipeline(scene, effects, integrator, fields, work, datasets) -> dict:
+    """The assembled pipeline, for ``parsph info`` and the run log."""
+    stages = [(stage, e.name, e.writes.get(stage, ())) for stage in STAGE_ORDER
+              for e in effects if stage in e.stages()]
+    return {"effects": [e.name for e in effects], "integrator": integrator.name,
+            "fields": list(fields), "stages": stages,
+            "exchanged": exchanged(scene, effects, integrator, work), "outputs": datasets}
+
+
+def exchanged(scene, effects, integrator, work) -> list[str]:
+    """What travels between ranks in a force evaluation, by exchange."""
+    out = []
+    if scene.needs_h:
+        out.append("smoothing ghosts: pos")
+    if any("neighbours" in e.stages() for e in effects):
+        out.append("density ghosts: " + ", ".join(["pos"] + work.entry_fields))
+        if work.refresh_fields:
+            out.append("refresh: " + ", ".join(work.refresh_fields))
+        if integrator.block:
+            out.append("block steps: step lengths to the ghosts, the limiter's minima "
+                       "back to their owners")
+    if scene.gravity is not None:
+        out.append("gravity: top-leaf moments, pruned subtrees"
+                   if scene.gravity.method == "tree" else "gravity: all pos, mass")
+    return out
