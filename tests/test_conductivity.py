@@ -51,7 +51,7 @@ def test_conductivity_needs_an_energy_equation():
 def test_off_by_default_and_free(tmp_path):
     sim = Simulation(load_scene("sod"), comm=MPI.COMM_SELF, out_dir=tmp_path, quiet=True)
     p = sim.pipeline()
-    assert "conductivity.price" not in p["effects"] and sim.ctx.conductivity is None
+    assert "conductivity.price" not in p["effects"] and "conductivity" not in sim.ctx.pair_terms
     assert all(", u" not in x for x in p["exchanged"])
     on = Simulation(load_scene("sod", ["conductivity.alpha_u=1"]), comm=MPI.COMM_SELF,
                     out_dir=tmp_path / "on", quiet=True).pipeline()

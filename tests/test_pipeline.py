@@ -1,5 +1,7 @@
 """A scene pays only for the effects it asks for: no field, no stage, no
 exchange and no dataset of an effect that is off."""
+import dataclasses
+
 import h5py
 import numba
 import numpy as np
@@ -16,7 +18,7 @@ from parsph.tree import search
 SMALL_SOD = ["initial.n_left=64"]
 SMALL_PLUMMER = ["initial.n=200"]
 ISOTHERMAL = ["eos.kind=isothermal", "initial.p_left=1.0"]
-FORCE = hydro.hydro_force  # the numba dispatcher, before any test wraps it
+FORCE = hydro.fused_loop  # the loop builder, before any test wraps it
 
 
 def pipeline(name, sets=(), tmp=None):
@@ -57,7 +59,7 @@ HYDRO_KERNELS = {
     (eos, "pressure_barotropic"): ("sod", SMALL_SOD + ["eos.kind=barotropic"]),
     (eos, "pressure_h2_he"): ("sod", SMALL_SOD + ["eos.kind=h2_he", "units.mass=msun",
                                                    "units.length=au"]),
-    (hydro, "hydro_force"): ("sod", SMALL_SOD),
+    (hydro, "fused_loop"): ("sod", SMALL_SOD),
     (viscosity, "balsara_switch"): ("sod", SMALL_SOD + ["viscosity.balsara=true"]),
 }
 #: the kernels of the smoothing-length effect
@@ -114,7 +116,7 @@ def test_gravity_only_runs_no_hydro(softening, tmp_path, monkeypatch):
     for phase in ("neighbours", "density", "eos", "force") + (() if with_h else ("smoothing",)):
         assert phase not in entered
         assert sim.timers.total[phase] == 0.0 and sim.timers.step[phase] == 0.0
-    assert sim.ctx.nbr_off is None and sim.ctx.viscosity is None and sim.ctx.u is None
+    assert sim.ctx.nbr_off is None and not sim.ctx.pair_terms and sim.ctx.u is None
 
 
 # ---- an isothermal scene has no energy equation -------------------------------
@@ -154,21 +156,25 @@ def test_isothermal_step_never_touches_u(integrator, tmp_path, monkeypatch):
 # ---- a scene without viscosity has no viscosity term in the force loop --------
 
 def record_force_calls(monkeypatch):
-    """Wrap the fused force loop where the pressure-force effect calls it; returns
-    the list of (argument types, inputs, outputs) of every call."""
+    """Wrap the fused force loop where the pressure-force effect gets it; returns
+    the list of (loop, argument types, inputs by name, outputs by name) of every call."""
     calls = []
 
-    def recording(*args):
-        inputs = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
-        FORCE(*args)
-        calls.append((tuple(numba.typeof(a) for a in args), inputs,
-                      [a.copy() if isinstance(a, np.ndarray) else a for a in args[16:19]]))
+    def building(terms):
+        loop = FORCE(terms)
 
-    monkeypatch.setattr(hydro, "hydro_force", recording)
+        def recording(*args):
+            inputs = {n: a.copy() if isinstance(a, np.ndarray) else a
+                      for n, a in zip(loop.names, args)}
+            loop.serial(*args)
+            outputs = {n: a.copy() for n, a in zip(loop.names, args)
+                       if n in ("acc", "du", "mumax")}
+            calls.append((loop, tuple(numba.typeof(a) for a in args), inputs, outputs))
+
+        return dataclasses.replace(loop, serial=recording)
+
+    monkeypatch.setattr(hydro, "fused_loop", building)
     return calls
-
-
-VISC, BALSARA, DU, MUMAX, GRADV = 14, 15, 17, 18, 22  # argument positions of hydro_force
 
 
 @pytest.mark.parametrize("sets, visc, balsara, recon", [
@@ -181,42 +187,40 @@ def test_force_loop_specialisation(sets, visc, balsara, recon, tmp_path, monkeyp
     calls = record_force_calls(monkeypatch)
     stepped("sod", SMALL_SOD + sets, tmp_path)
     assert len(calls) == 2  # the first evaluation and the one of the leapfrog step
-    for types, args, _ in calls:
-        assert (args[VISC] is None) == (not visc)
-        assert (args[MUMAX] is None) == (not visc)
-        assert (args[BALSARA] is None) == (not balsara)
-        assert (args[GRADV] is None) == (not recon)
-        assert args[DU] is not None  # ideal gas: the energy equation is on
-        # the specialisation numba compiled and ran: none types for the absent terms
-        assert types in FORCE.signatures
-        assert (types[VISC] == numba.types.none) == (not visc)
-        assert (types[BALSARA] == numba.types.none) == (not balsara)
-        assert (types[MUMAX] == numba.types.none) == (not visc)
-        assert (types[GRADV] == numba.types.none) == (not recon)
-        assert (types[DU] == numba.types.none) is False
+    for loop, types, args, _ in calls:
+        assert ("visc_alpha" in args) == visc and ("mumax" in args) == visc
+        assert ("balsara" in args) == balsara and ("gradv" in args) == recon
+        assert "du" in args  # ideal gas: the energy equation is on
+        # the loop numba compiled and ran has no instruction of the absent terms
+        assert types in loop.serial.signatures
+        assert ("pi_ij" in loop.source) == visc
+        assert ("balsara[i]" in loop.source) == balsara
+        assert ("reconstructed_vdotr(" in loop.source) == recon
 
 
 def test_viscosity_changes_the_force_only_through_its_terms(tmp_path, monkeypatch):
     """With one fixed dt, the step's force evaluation sees the same state with and
-    without viscosity; the viscous loop with its terms set to None gives the
-    inviscid accelerations and du/dt to the last bit, and with them something else."""
+    without viscosity; the loop of the viscous scene's terms without the viscosity
+    gives the inviscid accelerations and du/dt to the last bit on the viscous call's
+    inputs, and with it something else."""
     fixed = SMALL_SOD + ["integrator.dt_max=1e-5"]
     viscous = record_force_calls(monkeypatch)
     stepped("sod", fixed, tmp_path / "viscous")
     monkeypatch.undo()
     inviscid = record_force_calls(monkeypatch)
     stepped("sod", fixed + ["viscosity=off"], tmp_path / "inviscid")
-    _, args, (acc_v, du_v, _) = viscous[-1]
-    _, args_i, (acc_i, du_i, _) = inviscid[-1]
-    for k in (3, 4, 6, 7, 8, 9):  # pos, vel, h, rho, prho2, cs
+    loop_v, _, args, out_v = viscous[-1]
+    loop_i, _, args_i, out_i = inviscid[-1]
+    for k in ("pos", "vel", "mass", "h", "prho2"):
         np.testing.assert_array_equal(args[k], args_i[k])
-    args = list(args)
-    args[VISC] = args[BALSARA] = args[MUMAX] = None
-    args[16], args[DU] = np.zeros_like(acc_v), np.zeros_like(du_v)
-    FORCE(*args)
-    np.testing.assert_array_equal(args[16], acc_i)
-    np.testing.assert_array_equal(args[DU], du_i)
-    assert not np.array_equal(acc_v, acc_i) and not np.array_equal(du_v, du_i)
+    loop = FORCE([hydro.PressureTerm(energy=True)])
+    assert loop.source == loop_i.source and loop.names == loop_i.names
+    args["acc"], args["du"] = np.zeros_like(out_v["acc"]), np.zeros_like(out_v["du"])
+    loop.serial(*(args[n] for n in loop.names))
+    np.testing.assert_array_equal(args["acc"], out_i["acc"])
+    np.testing.assert_array_equal(args["du"], out_i["du"])
+    assert not np.array_equal(out_v["acc"], out_i["acc"])
+    assert not np.array_equal(out_v["du"], out_i["du"])
 
 
 def test_no_viscosity_no_viscosity_fields(tmp_path):

@@ -11,25 +11,57 @@ the pressure is smooth (a contact discontinuity in pressure balance is
 smoothed, a hydrostatic star is left alone), and it removes the excess
 entropy that viscosity alone leaves at a strong convergent shock (the
 "wall heating" of the Noh implosion).
+
+As a term of the fused force loop (parsph.physics.pairloop) it reads u, P and
+rho of i and of j (u and P travel to the ghosts), adds its own term to du/dt
+after the energy update (it needs an energy equation) and sets no time step.
 """
 from __future__ import annotations
 
 from parsph.effects import Effect
+from parsph.physics.pairloop import PairTerm
+
+
+class ConductivityTerm(PairTerm):
+    """alpha_u v_sig,ij (u_i - u_j) F_ij / rho_ij in du_i/dt."""
+
+    name = "conductivity"
+    order = 20
+    reads = neighbour_reads = ("u", "P", "rho", "mass")
+    accumulates = ("du",)
+
+    def __init__(self, alpha_u: float) -> None:
+        self.alpha_u = float(alpha_u)
+
+    def params(self) -> tuple[str, ...]:
+        return ("cond", "u", "P", "rho")
+
+    def arguments(self, ctx) -> tuple:
+        return (self.alpha_u, ctx.u, ctx.store["P"], ctx.store["rho"])
+
+    def energy_statements(self) -> str:
+        return """\
+rho_ij = 0.5 * (rho[i] + rho[j])
+vsig = math.sqrt(abs(P[i] - P[j]) / rho_ij)
+dui += mass[j] * cond * vsig * (u[i] - u[j]) * gw * r / rho_ij
+"""
 
 
 class PriceConductivity(Effect):
-    """Effect ``conductivity.price``: sets alpha_u for the force loop, which
-    then reads u and P of every neighbour (the ghosts get both)."""
+    """Effect ``conductivity.price``: puts its term into the force loop, which then
+    reads u and P of every neighbour (the ghosts get both)."""
 
     name = "conductivity.price"
     table = "conductivity"
-    reads = ("u", "P", "rho", "h")
+    reads = ("u", "P", "rho", "h", "mass")
+    neighbour_reads = ConductivityTerm.neighbour_reads
     fields = ()
     writes: dict = {}
 
     def __init__(self, scene) -> None:
         self.scene = scene
         self.p = scene.conductivity
+        self.term = ConductivityTerm(self.p.alpha_u)
 
     def prepare(self, ctx) -> None:
-        ctx.conductivity = float(self.p.alpha_u)
+        ctx.pair_terms[self.term.name] = self.term

@@ -23,6 +23,12 @@ phi_ij is damped by exp(-((eta - eta_c) / 0.2)^2) for pairs closer than
 the mean spacing, eta = r_ij / h_ij < eta_c, which keeps particles from
 passing through each other. The viscosity acts only if both v_ij . x_ij and
 v_ij* . x_ij are negative, so its heating is never negative.
+
+As a term of the fused force loop (parsph.physics.pairloop) it reads vel, h, cs,
+rho (and balsara, gradv when on) of i and of j, adds Pi_ij to the pair's momentum
+coefficient and Pi_ij / 2 to its energy coefficient, and writes mumax_i =
+max_j |mu_ij| over the approaching pairs, whose part of the Courant signal speed
+is 1.2 (alpha c_i + beta mumax_i).
 """
 from __future__ import annotations
 
@@ -32,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
+from parsph.physics.pairloop import PairTerm
 
 
 @njit(cache=True, inline="always")
@@ -67,12 +74,77 @@ def balsara_switch(divv, curlv, cs, h, out):
         out[i] = a / (a + curlv[i] + 1e-4 * cs[i] / h[i]) if a > 0.0 else 0.0
 
 
+class ViscosityTerm(PairTerm):
+    """Pi_ij of the force loop, with the Balsara switch and the reconstruction
+    (variants of the code) when on."""
+
+    name = "viscosity"
+    order = 10
+    imports = ("from parsph.physics.viscosity import mg_viscosity, reconstructed_vdotr",)
+    writes = ("mumax",)
+
+    def __init__(self, alpha: float, beta: float, eta2: float, balsara: bool,
+                 eta_crit: float | None) -> None:
+        self.alpha, self.beta, self.eta2 = float(alpha), float(beta), float(eta2)
+        self.balsara = balsara
+        self.eta_crit = eta_crit  # None: no reconstruction
+        extra = (("balsara",) if balsara else ()) + (("gradv",) if eta_crit is not None else ())
+        self.reads = self.neighbour_reads = ("vel", "h", "cs", "rho") + extra
+
+    def variant(self) -> tuple:
+        return (self.balsara, self.eta_crit is not None)
+
+    def params(self) -> tuple[str, ...]:
+        return (("cs", "rho", "visc_alpha", "visc_beta", "visc_eta2")
+                + (("balsara",) if self.balsara else ())
+                + (("gradv", "eta_crit") if self.eta_crit is not None else ()) + ("mumax",))
+
+    def arguments(self, ctx) -> tuple:
+        s = ctx.store
+        return ((s["cs"], s["rho"], self.alpha, self.beta, self.eta2)
+                + ((s["balsara"],) if self.balsara else ())
+                + ((s["gradv"], self.eta_crit) if self.eta_crit is not None else ())
+                + (ctx.out("mumax"),))
+
+    def target_start(self) -> str:
+        return "mmax = 0.0"
+
+    def pair(self) -> str:
+        reconstruct = ("\n    vr = reconstructed_vdotr(gradv, i, j, dx, dy, dz, vdotr, r, hij, "
+                       "eta_crit)" if self.eta_crit is not None else "")
+        balsara = ("\n        pi_ij *= 0.5 * (balsara[i] + balsara[j])" if self.balsara
+                   else "")
+        return f"""\
+pi_ij = 0.0
+if vdotr < 0.0:
+    vr = vdotr{reconstruct}
+    if vr < 0.0:
+        mu = hij * vr / (r2 + visc_eta2 * hij * hij)
+        pi_ij = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]),
+                             visc_alpha, visc_beta){balsara}
+        mmax = max(mmax, -mu)
+"""
+
+    def momentum(self) -> str:
+        return "pi_ij"
+
+    def energy(self) -> str:
+        return "0.5 * pi_ij"
+
+    def target_end(self) -> str:
+        return "mumax[t] = mmax"
+
+    def signal_speed(self, ctx, c):
+        return 1.2 * (self.alpha * c + self.beta * ctx.store["mumax"][ctx.own])
+
+
 class MonaghanGingold(Effect):
     """Effect ``viscosity.monaghan_gingold``: the Pi_ij pair term of the force loop."""
 
     name = "viscosity.monaghan_gingold"
     table = "viscosity"
     reads = ("vel", "rho", "cs", "h", "balsara")
+    eta_crit = None
 
     def __init__(self, scene) -> None:
         self.scene = scene
@@ -82,18 +154,19 @@ class MonaghanGingold(Effect):
         if self.p.reconstruct:
             from parsph.kernels import KERNEL_CODES, SUPPORT
 
-            # gradv comes from the density loop (parsph.physics.density)
-            self.reads = MonaghanGingold.reads + ("gradv",)
             # the mean particle spacing in units of h: N_N neighbours fill the support
             d = scene.domain.dim
             ball = {1: 2.0, 2: math.pi, 3: 4.0 * math.pi / 3.0}[d]
             support = SUPPORT[KERNEL_CODES[scene.hydro.kernel]]
             self.eta_crit = support * (ball / scene.n_neigh) ** (1.0 / d)
+        self.term = ViscosityTerm(self.p.alpha, self.p.beta, self.p.eta2, self.p.balsara,
+                                  self.eta_crit)
+        self.neighbour_reads = self.term.neighbour_reads
+        # gradv (the reconstruction) comes from the density loop (parsph.physics.density)
+        self.reads = tuple(dict.fromkeys(MonaghanGingold.reads + self.neighbour_reads))
 
     def prepare(self, ctx) -> None:
-        ctx.viscosity = (self.p.alpha, self.p.beta, self.p.eta2)
-        ctx.balsara = "balsara" if self.p.balsara else None  # a field name: the store changes
-        ctx.reconstruct = ("gradv", self.eta_crit) if self.p.reconstruct else None
+        ctx.pair_terms[self.term.name] = self.term
 
     def stages(self):
         return {"switches": self.switch} if self.p.balsara else {}
