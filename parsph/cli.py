@@ -1,4 +1,4 @@
-"""The ``parsph`` command: run | check | info | scenes | bench | study | warmup."""
+"""The ``parsph`` command: run | prepare | check | info | scenes | bench | study | warmup."""
 from __future__ import annotations
 
 import argparse
@@ -27,6 +27,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--restart", default=None, metavar="CHECKPOINT",
                    help="continue from a checkpoint (on any number of ranks); --set may change "
                         "keys such as run.t_end; output goes to the checkpoint's folder unless --out")
+    p.add_argument("--no-prepare", action="store_true",
+                   help="fail with a one-line error instead of making a missing glass or "
+                        "relaxed star (e.g. in a time-limited job after 'parsph prepare')")
+    p = sub.add_parser("prepare", help="make and store the glasses and relaxed stars a scene "
+                                       "starts from (collective on the job's ranks), then exit")
+    scene_args(p)
     p = sub.add_parser("check", help="validate a scene and exit")
     scene_args(p)
     p = sub.add_parser("info", help="print the assembled pipeline of a scene")
@@ -210,16 +216,32 @@ def _dispatch(args, comm) -> int:
             print(f"{args.scene}: ok ({scene.run.name}, initial '{scene.initial_kind}')")
         return 0
     from parsph.engine import Simulation
+    from parsph.prepare import prepare
 
+    if args.command == "prepare":
+        prepare(scene, comm)
+        if comm.Get_rank() == 0:
+            print(f"{args.scene}: prepared ({_prepared_summary(scene)})")
+        return 0
     if args.command == "info":
+        prepare(scene, comm)
         sim = Simulation(scene, comm=comm, quiet=True)
         if comm.Get_rank() == 0:
             print(format_pipeline(sim))
         return 0
+    if not args.no_prepare:
+        prepare(scene, comm)
     sim = Simulation(scene, comm=comm, out_dir=args.out, quiet=args.quiet,
                      overwrite=args.overwrite)
     sim.run()
     return 0
+
+
+def _prepared_summary(scene) -> str:
+    from parsph.ics import requirements
+
+    found = requirements(scene)
+    return "; ".join(f"{r.describe()} in {r.path}" for r in found) or "it needs no stored input"
 
 
 def format_pipeline(sim) -> str:

@@ -5,6 +5,13 @@ and ``generate(params, scene) -> dict`` returning arrays ``pos`` (n, 3),
 ``vel`` (n, 3), ``mass`` (n,) and, where the scene has an energy equation,
 ``u`` (n,). Generators are deterministic for a given seed; particle IDs are
 assigned by the engine in generation order.
+
+Generators are pure: they run no simulation. A generator that starts from a
+stored glass or relaxed star also has ``requirements(params, scene) -> list``
+of requests (:class:`parsph.ics.glass.GlassRequest`,
+:class:`parsph.ics.relax.RelaxedStarRequest`: hashable, each with its cache
+``path``), which :mod:`parsph.prepare` makes before the engine generates; a
+generator whose input is not stored raises a SceneError saying how to make it.
 """
 from __future__ import annotations
 
@@ -21,4 +28,16 @@ GENERATORS = {g.kind: g for g in (ShockTube, Sedov, CollidingStreams, Lattice, R
                                   Noh, RandomBox, Glass, Evrard, Plummer, Polytrope,
                                   RotatingCloud, Encounter, EmbeddedPolytrope, FromFile)}
 
-__all__ = ["GENERATORS"]
+#: the generators that read stored inputs, and the function that names them
+REQUIREMENTS = {g.kind: g.requirements for g in (Sedov, Glass, Evrard, Polytrope,
+                                                 RotatingCloud, Encounter, EmbeddedPolytrope)}
+
+
+def requirements(scene) -> list:
+    """The stored inputs the scene's generator reads, without repeats, in the
+    order it asks for them (empty for most kinds)."""
+    find = REQUIREMENTS.get(scene.initial_kind)
+    return list(dict.fromkeys(find(scene.initial, scene))) if find else []
+
+
+__all__ = ["GENERATORS", "REQUIREMENTS", "requirements"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from parsph.errors import SceneError
-from parsph.ics.gravitating import _require_gravity, ball, stretch
+from parsph.ics.gravitating import _require_gravity, ball, ball_requirements, stretch
 from parsph.params import param
 
 
@@ -87,6 +87,10 @@ class RotatingCloud:
         base: str = param("lattice", "the uniform ball: a randomly rotated cubic lattice, or a "
                           "cut from a relaxed glass (no lattice axes)",
                           choices=("lattice", "glass"))
+
+    @staticmethod
+    def requirements(p: "RotatingCloud.Params", scene) -> list:
+        return ball_requirements(p.base, p.n, p.seed)
 
     @staticmethod
     def generate(p: "RotatingCloud.Params", scene) -> dict:

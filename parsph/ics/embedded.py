@@ -42,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from parsph.errors import SceneError
-from parsph.ics.gravitating import Polytrope, _require_gravity, polytrope_body
+from parsph.ics.glass import GlassRequest, glass
+from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
 from parsph.params import param
 
 #: fraction of the star's particles, outermost by radius, whose spacing sets the gap
@@ -93,20 +94,25 @@ class EmbeddedPolytrope:
                                 min_exclusive=True)
 
     @staticmethod
+    def requirements(p: "EmbeddedPolytrope.Params", scene) -> list:
+        # the shell's glass cube is sized by the gap, which needs the star itself
+        # (read, or made from its own requirements): the medium's glass is asked
+        # for only once the star is there, so prepare resolves it on a second pass
+        star = body_requirements(_star_params(p), scene)
+        if any(not r.path.exists() for r in star):
+            return star
+        r_gap, r_out = _shell(p, scene)
+        return star + [GlassRequest(shell_glass_size(p.n_medium, r_gap, r_out), seed=p.seed + 1)]
+
+    @staticmethod
     def generate(p: "EmbeddedPolytrope.Params", scene) -> dict:
         _require_gravity(scene, EmbeddedPolytrope.kind)
         if scene.eos is None or scene.eos.kind != "ideal":
             raise SceneError(f"initial.kind = '{EmbeddedPolytrope.kind}' needs [eos] kind = "
                              "'ideal': the star and the medium carry their own u")
-        star = polytrope_body(Polytrope.Params(n=p.n, index=p.index, mass=p.mass,
-                                               radius=p.radius, seed=p.seed, base=p.base,
-                                               relax=p.relax, damping=p.damping), scene)
+        star = polytrope_body(_star_params(p), scene)
         star["pos"] = star["pos"] - star["pos"].mean(axis=0)
-        r_gap = inner_radius(star["pos"], p.radius)
-        r_out = p.medium_radius * p.radius
-        if r_gap >= r_out:
-            raise SceneError(f"initial.medium_radius = {p.medium_radius:g} leaves no room for "
-                             f"the medium: the star with its gap reaches {r_gap / p.radius:.3g} R")
+        r_gap, r_out = _shell(p, scene, star["pos"])
         rho_medium = 3.0 * p.mass / (4.0 * math.pi * p.radius**3) / p.contrast
         volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_gap**3)
         pos = shell_from_glass(p.n_medium, r_gap, r_out, p.seed + 1)
@@ -114,6 +120,25 @@ class EmbeddedPolytrope:
                   "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium),
                   "u": np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)}
         return {k: np.concatenate([star[k], medium[k]]) for k in star}
+
+
+def _star_params(p: "EmbeddedPolytrope.Params") -> Polytrope.Params:
+    return Polytrope.Params(n=p.n, index=p.index, mass=p.mass, radius=p.radius, seed=p.seed,
+                            base=p.base, relax=p.relax, damping=p.damping)
+
+
+def _shell(p: "EmbeddedPolytrope.Params", scene, star_pos: np.ndarray | None = None
+           ) -> tuple[float, float]:
+    """Inner and outer radius of the medium around the (centred) star."""
+    if star_pos is None:
+        star_pos = polytrope_body(_star_params(p), scene)["pos"]
+        star_pos = star_pos - star_pos.mean(axis=0)
+    r_gap = inner_radius(star_pos, p.radius)
+    r_out = p.medium_radius * p.radius
+    if r_gap >= r_out:
+        raise SceneError(f"initial.medium_radius = {p.medium_radius:g} leaves no room for "
+                         f"the medium: the star with its gap reaches {r_gap / p.radius:.3g} R")
+    return r_gap, r_out
 
 
 def inner_radius(star_pos: np.ndarray, radius: float) -> float:
@@ -132,15 +157,19 @@ def inner_radius(star_pos: np.ndarray, radius: float) -> float:
     return float(max(radius, r[order[-1]]) + np.median(np.sqrt(nearest)))
 
 
+def shell_glass_size(n: int, r_in: float, r_out: float) -> int:
+    """Particles of the glass cube a shell of n points is cut from."""
+    volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_in**3)
+    return max(GLASS_MIN, int(math.ceil(1.1 * n * (2.0 * r_out) ** 3 / volume)))
+
+
 def shell_from_glass(n: int, r_in: float, r_out: float, seed: int) -> np.ndarray:
     """n points of a stored glass in the shell r_in <= r < about r_out: a glass
     cube with 10% more particles than the cube of side 2 r_out needs at the
     shell's number density (at least GLASS_MIN), centred on the origin and scaled up; of its points
     beyond r_in, the n closest to the centre (the last lands near r_out)."""
-    from parsph.ics.glass import glass
-
     volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_in**3)
-    n_cube = max(GLASS_MIN, int(math.ceil(1.1 * n * (2.0 * r_out) ** 3 / volume)))
+    n_cube = shell_glass_size(n, r_in, r_out)
     side = (n_cube * volume / n) ** (1.0 / 3.0)
     pos = (glass(n_cube, seed=seed) - 0.5) * side
     r = np.linalg.norm(pos, axis=1)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from parsph.errors import SceneError
-from parsph.ics.gravitating import Polytrope, _require_gravity, polytrope_body
+from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
 from parsph.params import param
 
 
@@ -84,6 +84,10 @@ class Encounter:
         damping: float = param(0.3, "damping time of the relaxation, in dynamical times",
                                min=0.0, min_exclusive=True)
         seed: int = param(1, "seed of body 1's glass (body 2 uses seed + 1)", min=0)
+
+    @staticmethod
+    def requirements(p: "Encounter.Params", scene) -> list:
+        return [r for k in (1, 2) for r in body_requirements(_body(p, k), scene)]
 
     @staticmethod
     def generate(p: "Encounter.Params", scene) -> dict:

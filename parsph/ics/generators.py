@@ -123,6 +123,12 @@ class Sedov:
                           choices=("lattice", "glass"))
 
     @staticmethod
+    def requirements(p: "Sedov.Params", scene) -> list:
+        from parsph.ics.glass import GlassRequest
+
+        return [GlassRequest(p.n**3)] if p.base == "glass" and scene.domain.dim == 3 else []
+
+    @staticmethod
     def generate(p: "Sedov.Params", scene) -> dict:
         d = scene.domain
         if not scene.energy_equation:

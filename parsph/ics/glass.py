@@ -2,12 +2,12 @@
 and almost no density noise, the start for uniform media and for stretched
 spheres (a lattice has preferred axes, e.g. the octagonal Sedov blast).
 
-A glass is made by letting random points repel each other through SPH
-pressure (isothermal gas in a periodic box, no viscosity) while the
-velocities are damped after every step, until the rms density deviation stops
-falling. It is stored (``$PARSPH_CACHE`` or ``~/.cache/parsph``, one HDF5 file
-per (particles, neighbours, seed)) and reused: the next request for the same
-glass reads the file instead of relaxing again."""
+A glass is made by :mod:`parsph.prepare.glass` (random points repel each
+other through SPH pressure, velocities damped after every step) and stored
+(``$PARSPH_CACHE`` or ``~/.cache/parsph``, one HDF5 file per (particles,
+neighbours, seed)). This module only names, reads and writes those files: a
+generator asked for a glass that is not stored raises a SceneError that says
+how to make it."""
 from __future__ import annotations
 
 import os
@@ -17,10 +17,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from parsph.errors import SceneError
 from parsph.params import param
 
-#: velocity factor applied after each relaxation step
-DAMPING = 0.5
+#: how to make what a generator finds missing (one line, for the error message)
+PREPARE_HINT = ("make it with 'parsph prepare SCENE' ('parsph run' does it too) or, in "
+                "Python, parsph.prepare.simulation(scene)")
 
 
 def cache_root() -> Path:
@@ -36,55 +38,47 @@ def glass_path(n: int, n_neigh: int, seed: int) -> Path:
     return cache_dir() / f"glass_{n}_nn{n_neigh}_seed{seed}.h5"
 
 
-def density_noise(store) -> float:
-    rho = store["rho"]
-    return float(np.std(rho) / np.mean(rho))
+@dataclass(frozen=True)
+class GlassRequest:
+    """A stored glass of n particles relaxed with n_neigh neighbours from the
+    random start of this seed."""
+
+    n: int
+    n_neigh: int = 50
+    seed: int = 1
+
+    @property
+    def path(self) -> Path:
+        return glass_path(self.n, self.n_neigh, self.seed)
+
+    def describe(self) -> str:
+        return f"a glass of {self.n} particles (n_neigh {self.n_neigh}, seed {self.seed})"
 
 
-def relax(n: int, n_neigh: int = 50, seed: int = 1, max_steps: int = 300,
-          tolerance: float = 0.01) -> tuple[np.ndarray, list[float]]:
-    """Positions of a relaxed n-particle glass in [0, 1)^3 and the density noise
-    after each step (stops when 10 steps improve it by less than ``tolerance``)."""
-    import tempfile
-
-    from mpi4py import MPI
-
-    from parsph.engine import Simulation
-    from parsph.scene import build_scene
-
-    raw = {"run": {"name": "glass", "t_end": 1e9, "snapshots": False, "output_every": 0},
-           "domain": {"dim": 3, "periodic": [True] * 3},
-           "initial": {"kind": "random_box", "n": n, "seed": seed},
-           "hydro": {"n_neigh": n_neigh}, "eos": {"kind": "isothermal", "cs": 1.0}}
-    with tempfile.TemporaryDirectory() as tmp:
-        sim = Simulation(build_scene(raw), comm=MPI.COMM_SELF, out_dir=tmp, quiet=True)
-        sim.initialise()
-        noise = [density_noise(sim.store)]
-        for _ in range(max_steps):
-            sim.step()
-            sim.store["vel"] *= DAMPING
-            noise.append(density_noise(sim.store))
-            if len(noise) > 10 and noise[-11] - noise[-1] < tolerance * noise[-11]:
-                break
-        order = np.argsort(sim.store["id"])
-        return sim.store["pos"][order].copy(), noise
+def missing(what: str, path: Path) -> SceneError:
+    """The error of a generator whose prepared input is not stored."""
+    return SceneError(f"initial conditions need {what}, which is not prepared yet "
+                      f"(no {path}): {PREPARE_HINT}")
 
 
 def glass(n: int, n_neigh: int = 50, seed: int = 1) -> np.ndarray:
-    """The stored glass, relaxed first if it is not stored yet."""
-    path = glass_path(n, n_neigh, seed)
-    if path.exists():
-        with h5py.File(path, "r") as f:
-            return f["Coordinates"][...]
-    pos, noise = relax(n, n_neigh, seed)
+    """The stored glass (positions in [0, 1)^3, in particle-ID order)."""
+    req = GlassRequest(n, n_neigh, seed)
+    if not req.path.exists():
+        raise missing(req.describe(), req.path)
+    with h5py.File(req.path, "r") as f:
+        return f["Coordinates"][...]
+
+
+def write_glass(path: Path, pos: np.ndarray, noise: list[float]) -> None:
+    """Store a relaxed glass: its positions and the density noise after each step."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     with h5py.File(tmp, "w") as f:
         f["Coordinates"] = pos
         f.attrs["density_noise"] = noise[-1]
         f.attrs["relaxation_steps"] = len(noise) - 1
-    tmp.replace(path)  # complete files only, even with two processes relaxing at once
-    return pos
+    tmp.replace(path)  # complete files only, even with two jobs storing at once
 
 
 class RandomBox:
@@ -120,13 +114,15 @@ class Glass:
         seed: int = param(1, "seed of the random start", min=0)
 
     @staticmethod
+    def requirements(p: "Glass.Params", scene) -> list:
+        return [GlassRequest(p.n, p.n_neigh, p.seed)]
+
+    @staticmethod
     def generate(p: "Glass.Params", scene) -> dict:
         return _fill_box(glass(p.n, p.n_neigh, p.seed), p, scene, Glass.kind)
 
 
 def _fill_box(unit: np.ndarray, p, scene, kind: str) -> dict:
-    from parsph.errors import SceneError
-
     d = scene.domain
     lo, hi = np.array(d.box_lo), np.array(d.box_hi)
     width = hi - lo

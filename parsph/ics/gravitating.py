@@ -1,6 +1,10 @@
 """Self-gravitating initial conditions: Evrard's collapse, a Plummer sphere,
 a polytrope in hydrostatic equilibrium. Radial profiles are made by radial
-stretching of a uniform lattice ball (equal masses), never by unequal masses."""
+stretching of a uniform lattice ball (equal masses), never by unequal masses.
+
+A glass ball and a relaxed star are read from the store: each generator
+declares them in ``requirements(params, scene)``, and :mod:`parsph.prepare`
+makes the missing ones before the engine generates the particles."""
 from __future__ import annotations
 
 import math
@@ -9,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from parsph.errors import SceneError
+from parsph.ics.glass import GlassRequest, glass
+from parsph.ics.relax import RelaxedStarRequest, relaxation_scene, relaxed_polytrope
 from parsph.params import param
 
 
@@ -26,12 +32,16 @@ def lattice_ball(n_target: int, seed: int) -> np.ndarray:
     return pos / np.linalg.norm(pos, axis=1).max() * (1.0 - 0.5 / n_target ** (1 / 3))
 
 
+def glass_ball_request(n_target: int, seed: int) -> GlassRequest:
+    """The glass cube a ball of n_target points is cut from (10% to spare)."""
+    return GlassRequest(int(math.ceil(n_target * 6.0 / math.pi * 1.1)), seed=seed)
+
+
 def glass_ball(n_target: int, seed: int) -> np.ndarray:
     """n_target points of a relaxed glass inside the unit ball, sorted by radius:
     the ball is cut from a stored glass cube (see :mod:`parsph.ics.glass`)."""
-    from parsph.ics.glass import glass
-
-    cube = glass(int(math.ceil(n_target * 6.0 / math.pi * 1.1)), seed=seed) - 0.5
+    req = glass_ball_request(n_target, seed)
+    cube = glass(req.n, req.n_neigh, req.seed) - 0.5
     r = np.linalg.norm(cube, axis=1)
     order = np.argsort(r, kind="stable")[:n_target]
     pos = cube[order]
@@ -40,6 +50,11 @@ def glass_ball(n_target: int, seed: int) -> np.ndarray:
 
 def ball(base: str, n: int, seed: int) -> np.ndarray:
     return glass_ball(n, seed) if base == "glass" else lattice_ball(n, seed)
+
+
+def ball_requirements(base: str, n: int, seed: int) -> list:
+    """The stored inputs of :func:`ball`: its glass cube, or none for a lattice."""
+    return [glass_ball_request(n, seed)] if base == "glass" else []
 
 
 def stretch(pos: np.ndarray, radius_of_fraction) -> np.ndarray:
@@ -76,6 +91,10 @@ class Evrard:
         base: str = param("lattice", "the uniform ball that is stretched: a randomly rotated "
                           "cubic lattice, or a cut from a relaxed glass (no lattice axes)",
                           choices=("lattice", "glass"))
+
+    @staticmethod
+    def requirements(p: "Evrard.Params", scene) -> list:
+        return ball_requirements(p.base, p.n, p.seed)
 
     @staticmethod
     def generate(p: "Evrard.Params", scene) -> dict:
@@ -163,6 +182,10 @@ class Polytrope:
                                "radial mode", min=-1.0, max=1.0)
 
     @staticmethod
+    def requirements(p: "Polytrope.Params", scene) -> list:
+        return body_requirements(p, scene)
+
+    @staticmethod
     def generate(p: "Polytrope.Params", scene) -> dict:
         _require_gravity(scene, "polytrope")
         out = polytrope_body(p, scene)
@@ -176,6 +199,26 @@ class Polytrope:
 BODY_KEYS = ("n", "index", "mass", "radius", "seed", "base")
 
 
+def relaxation_request(p: "Polytrope.Params", scene, K: float) -> RelaxedStarRequest:
+    """The stored star that the relaxation of this polytrope (``p.relax > 0``) makes."""
+    t_dyn = math.sqrt(p.radius**3 / (scene.gravity.G * p.mass))
+    body = {k: getattr(p, k) for k in BODY_KEYS}
+    raw = relaxation_scene(scene.source, body, K, p.index, p.relax * t_dyn)
+    return RelaxedStarRequest.of(raw, p.damping * t_dyn)
+
+
+def body_requirements(p: "Polytrope.Params", scene) -> list:
+    """The stored inputs of :func:`polytrope_body`: the relaxed star (whose own
+    relaxation needs the ball's glass), or the glass of an unrelaxed glass ball."""
+    _require_gravity(scene, "polytrope")
+    if p.relax > 0:
+        from parsph.analysis.lane_emden import solve
+
+        K = solve(p.index).scaled(p.mass, p.radius, scene.gravity.G)[2]
+        return [relaxation_request(p, scene, K)]
+    return ball_requirements(p.base, p.n, p.seed)
+
+
 def polytrope_body(p: "Polytrope.Params", scene) -> dict:
     """pos, vel (at rest), mass and (with an energy equation) u of one polytrope
     centred on the origin, relaxed if ``p.relax > 0``."""
@@ -185,12 +228,7 @@ def polytrope_body(p: "Polytrope.Params", scene) -> dict:
     alpha, rho_c, K = le.scaled(p.mass, p.radius, scene.gravity.G)
     _check_polytrope_eos(scene, K, p.index)
     if p.relax > 0:
-        from parsph.ics.relax import relaxed_polytrope
-
-        t_dyn = math.sqrt(p.radius**3 / (scene.gravity.G * p.mass))
-        body = {k: getattr(p, k) for k in BODY_KEYS}
-        star = relaxed_polytrope(scene.source, body, K, p.index, p.relax * t_dyn,
-                                 p.damping * t_dyn)
+        star = relaxed_polytrope(relaxation_request(p, scene, K))
         pos, rho = star["pos"], star["rho"]
     else:
         frac = le.mass_fraction(le.xi)

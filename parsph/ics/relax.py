@@ -1,4 +1,5 @@
-"""Damped relaxation of a star before t = 0.
+"""The stored relaxed stars: what relaxes one polytrope, where the result is
+kept, and reading and writing it.
 
 A stretched ball follows the Lane-Emden density only on average: the SPH
 density of its particles is noisy and, near the surface and the centre, off
@@ -11,30 +12,29 @@ each step,
 
     v <- v exp(-dt / t_damp),
 
-for a time t_relax. The relaxed positions start the run at rest, with
+for a time t_relax (the run itself is :mod:`parsph.prepare.star`, above the
+engine). The relaxed positions start the run at rest, with
 u_i = K rho_i^(1/n) / (gamma - 1) from the relaxed SPH densities rho_i, so
 that P_i = K rho_i^(1 + 1/n) is exactly the pressure the star settled with.
 
 The relaxed star is stored (``$PARSPH_CACHE/relaxed`` or
 ``~/.cache/parsph/relaxed``), one HDF5 file per relaxation scene (a hash of
-its tables), and reused bit for bit: every rank of a job and every later run
-reads the same particles, so results do not depend on the rank count.
+its tables and t_damp), and reused bit for bit: every rank of a job and every
+later run reads the same particles, so results do not depend on the rank count.
 """
 from __future__ import annotations
 
 import copy
 import hashlib
 import json
-import math
 import os
-import sys
-import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from parsph.ics.glass import cache_root
+from parsph.ics.glass import cache_root, missing
 
 #: tables of the run that shape the equilibrium (the rest -- run, output,
 #: checkpoint, eos -- is replaced or irrelevant)
@@ -61,74 +61,52 @@ def relaxed_path(raw: dict, t_damp: float) -> Path:
     return cache_root() / "relaxed" / f"polytrope_{raw['initial'].get('n', 'n')}_{digest}.h5"
 
 
-def _say(text: str) -> None:
-    from parsph.parallel.domain import world
+@dataclass(frozen=True)
+class RelaxedStarRequest:
+    """A stored relaxed star: the relaxation scene (as sorted JSON, so the
+    request is hashable) evolved with damping time t_damp."""
 
-    if world().Get_rank() == 0:
-        print(text, file=sys.stderr, flush=True)
+    scene_json: str
+    t_damp: float
 
+    @classmethod
+    def of(cls, raw: dict, t_damp: float) -> "RelaxedStarRequest":
+        return cls(json.dumps(raw, sort_keys=True), float(t_damp))
 
-def run_relaxation(raw: dict, t_damp: float) -> dict:
-    """Evolve the relaxation scene serially with damped velocities; returns the
-    positions and SPH densities in particle-ID order and the history of the
-    kinetic energy over |gravitational energy|."""
-    import tempfile
+    @property
+    def raw(self) -> dict:
+        return json.loads(self.scene_json)
 
-    from mpi4py import MPI
+    @property
+    def path(self) -> Path:
+        return relaxed_path(self.raw, self.t_damp)
 
-    from parsph.engine import Simulation
-    from parsph.scene import build_scene
-
-    with tempfile.TemporaryDirectory() as tmp:
-        sim = Simulation(build_scene(raw), comm=MPI.COMM_SELF, out_dir=tmp, quiet=True)
-        sim.initialise()
-        t_end = raw["run"]["t_end"]
-        history = [(0.0, _virial_ratio(sim))]
-        while sim.t < t_end * (1.0 - 1e-12):
-            dt = sim.step()
-            sim.store["vel"] *= math.exp(-dt / t_damp)
-            history.append((sim.t, _virial_ratio(sim)))
-        # one more force evaluation: the densities of the final positions
-        sim.sort_and_build()
-        sim.evaluate(sim.store["vel"], None)
-        order = np.argsort(sim.store["id"], kind="stable")
-        return {"pos": sim.store["pos"][order].copy(), "rho": sim.store["rho"][order].copy(),
-                "history": np.array(history), "steps": sim.step_count}
+    def describe(self) -> str:
+        raw = self.raw
+        return (f"a relaxed polytrope of {raw['initial'].get('n', '?')} particles "
+                f"(t_relax {raw['run']['t_end']:.4g}, damping time {self.t_damp:.4g})")
 
 
-def _virial_ratio(sim) -> float:
-    """Kinetic energy over |potential energy|: how far from rest the star is."""
-    s = sim.store
-    ke = 0.5 * float(np.sum(s["mass"] * np.sum(s["vel"] ** 2, axis=1)))
-    pe = 0.5 * float(np.sum(s["mass"] * s["phi"])) if "phi" in s else 0.0
-    return ke / abs(pe) if pe else ke
+def relaxed_polytrope(req: RelaxedStarRequest) -> dict:
+    """The stored relaxed star: ``pos`` and ``rho`` in particle-ID order."""
+    path = req.path
+    if not path.exists():
+        raise missing(req.describe(), path)
+    with h5py.File(path, "r") as f:
+        return {"pos": f["Coordinates"][...], "rho": f["Density"][...]}
 
 
-def relaxed_polytrope(source: dict, initial: dict, K: float, n_index: float, t_relax: float,
-                      t_damp: float) -> dict:
-    """The stored relaxed star of this scene, relaxed first if not stored yet:
-    ``pos`` and ``rho`` in particle-ID order."""
-    raw = relaxation_scene(source, initial, K, n_index, t_relax)
-    path = relaxed_path(raw, t_damp)
-    if path.exists():
-        with h5py.File(path, "r") as f:
-            return {"pos": f["Coordinates"][...], "rho": f["Density"][...]}
-    n = initial.get("n", "?")
-    _say(f"relaxing a polytrope of {n} particles for t = {t_relax:.4g} "
-         f"(damping time {t_damp:.4g}); stored in {path.parent} for the next runs ...")
-    t0 = time.perf_counter()
-    out = run_relaxation(raw, t_damp)
-    hist = out["history"]
-    _say(f"relaxed in {time.perf_counter() - t0:.1f} s, {out['steps']} steps: "
-         f"E_kin/|E_grav| {hist[:, 1].max():.2e} at most, {hist[-1, 1]:.2e} at the end")
+def write_relaxed(req: RelaxedStarRequest, out: dict) -> None:
+    """Store a relaxed star (``pos``, ``rho`` in particle-ID order, the
+    E_kin/|E_grav| ``history`` and the step count)."""
+    path = req.path
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     with h5py.File(tmp, "w") as f:
         f["Coordinates"] = out["pos"]
         f["Density"] = out["rho"]
-        f["VirialHistory"] = hist
-        f.attrs["scene"] = json.dumps(raw, sort_keys=True)
-        f.attrs["t_damp"] = t_damp
+        f["VirialHistory"] = np.asarray(out["history"])
+        f.attrs["scene"] = req.scene_json
+        f.attrs["t_damp"] = req.t_damp
         f.attrs["steps"] = out["steps"]
-    tmp.replace(path)  # complete files only, even with several ranks relaxing at once
-    return {"pos": out["pos"], "rho": out["rho"]}
+    tmp.replace(path)  # complete files only, even with two jobs storing at once
