@@ -94,8 +94,10 @@ def test_terms_order_and_declared_reads(drag, tmp_path):
     sim = first_evaluation(["pair_drag.k=0.7"], tmp_path, base=NOH[:1])
     names = [t.name for t in pairloop.ordered(sim.ctx.pair_terms.values())]
     assert names == ["pressure", "viscosity", "conductivity", "pair_drag"]
-    for e in sim.effects:  # what an effect's term reads of j, the effect reads
-        assert set(getattr(e, "neighbour_reads", ())) <= set(e.reads), e.name
+    for e in sim.effects:  # what a term reads of j its effect declares (the ghosts bring it)
+        if getattr(e, "term", None) is not None:
+            assert e.term is sim.ctx.pair_terms[e.term.name]
+            assert set(e.term.neighbour_reads) <= set(e.neighbour_reads) <= set(e.reads)
     terms = pairloop.ordered(sim.ctx.pair_terms.values())
     assert pairloop.fused_loop(terms).source == pairloop.fused_loop(terms[::-1]).source
 

@@ -100,11 +100,12 @@ def test_pair_limiter():
 def test_off_by_default_and_free(tmp_path):
     sim = Simulation(load_scene("sod"), comm=MPI.COMM_SELF, out_dir=tmp_path, quiet=True)
     p = sim.pipeline()
-    assert "gradv" not in sim.store and sim.ctx.reconstruct is None
+    assert "gradv" not in sim.store and sim.ctx.pair_terms["viscosity"].eta_crit is None
     assert not any("gradv" in x for x in p["exchanged"])
     on = Simulation(load_scene("sod", ["viscosity.reconstruct=true"]), comm=MPI.COMM_SELF,
                     out_dir=tmp_path / "on", quiet=True)
-    assert "gradv" in on.store and on.ctx.reconstruct[0] == "gradv"
+    term = on.ctx.pair_terms["viscosity"]
+    assert "gradv" in on.store and "gradv" in term.neighbour_reads
     # eta_crit: the mean spacing in units of h, 2 (2 / N_N) in 1D with the cubic spline
-    assert on.ctx.reconstruct[1] == pytest.approx(2 * 2 / on.scene.n_neigh, rel=1e-12)
+    assert term.eta_crit == pytest.approx(2 * 2 / on.scene.n_neigh, rel=1e-12)
     assert "refresh: rho, gradv, cs, prho2" in on.pipeline()["exchanged"]
