@@ -81,9 +81,9 @@ def snapshot_bench(n_side: int, comm, json_path: str | None) -> dict:
 
 def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               sets: list[str] | None = None) -> dict:
-    from parsph.engine import Simulation
     from parsph.errors import SceneError
     from parsph.io.diagnostics import conserved
+    from parsph.prepare import simulation
     from parsph.scene import load_scene
 
     if case == "snapshot":
@@ -96,7 +96,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
                         f"run.max_steps={steps + 1}"] + (sets or [])
     scene = load_scene(name, sets)
     with tempfile.TemporaryDirectory() as tmp:
-        sim = Simulation(scene, comm=comm, out_dir=tmp, quiet=True)
+        sim = simulation(scene, comm=comm, out_dir=tmp, quiet=True)
         # the first step compiles whatever the first evaluation did not
         compile_s = measure.warm(lambda: (sim.initialise(), sim.step()))
         sim.timers = type(sim.timers)()
@@ -365,11 +365,11 @@ def scaling_bench(case: str, n: int | None, steps: int, json_path: str | None,
 def _run_to_end(scene, comm) -> dict:
     """Wall time of one run from t = 0 to the scene's t_end (the first evaluation and
     its compile excluded), its particle updates and its energy error."""
-    from parsph.engine import Simulation
     from parsph.io.diagnostics import conserved
+    from parsph.prepare import simulation
 
     with tempfile.TemporaryDirectory() as tmp:
-        sim = Simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
+        sim = simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
         sim.initialise()
         e0 = conserved(sim)
         _, wall = measure.timed(sim.advance, sim.domain.barrier)

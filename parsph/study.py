@@ -201,11 +201,11 @@ def run_case(case: Case, comm) -> dict:
 
 
 def _simulation(case: Case, comm, out_dir: str, extra: list[str] = ()):
-    from parsph.engine import Simulation
+    from parsph.prepare import simulation
     from parsph.scene import load_scene
 
     scene = load_scene(SCENES[case.problem], list(case.sets) + list(extra))
-    return Simulation(scene, comm=comm, out_dir=out_dir, quiet=True)
+    return simulation(scene, comm=comm, out_dir=out_dir, quiet=True)
 
 
 def _run_problem(case: Case, comm, tmp: str) -> dict:

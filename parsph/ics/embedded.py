@@ -98,6 +98,7 @@ class EmbeddedPolytrope:
         # the shell's glass cube is sized by the gap, which needs the star itself
         # (read, or made from its own requirements): the medium's glass is asked
         # for only once the star is there, so prepare resolves it on a second pass
+        _check_scene(scene)
         star = body_requirements(_star_params(p), scene)
         if any(not r.path.exists() for r in star):
             return star
@@ -106,10 +107,7 @@ class EmbeddedPolytrope:
 
     @staticmethod
     def generate(p: "EmbeddedPolytrope.Params", scene) -> dict:
-        _require_gravity(scene, EmbeddedPolytrope.kind)
-        if scene.eos is None or scene.eos.kind != "ideal":
-            raise SceneError(f"initial.kind = '{EmbeddedPolytrope.kind}' needs [eos] kind = "
-                             "'ideal': the star and the medium carry their own u")
+        _check_scene(scene)
         star = polytrope_body(_star_params(p), scene)
         star["pos"] = star["pos"] - star["pos"].mean(axis=0)
         r_gap, r_out = _shell(p, scene, star["pos"])
@@ -120,6 +118,13 @@ class EmbeddedPolytrope:
                   "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium),
                   "u": np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)}
         return {k: np.concatenate([star[k], medium[k]]) for k in star}
+
+
+def _check_scene(scene) -> None:
+    _require_gravity(scene, EmbeddedPolytrope.kind)
+    if scene.eos is None or scene.eos.kind != "ideal":
+        raise SceneError(f"initial.kind = '{EmbeddedPolytrope.kind}' needs [eos] kind = "
+                         "'ideal': the star and the medium carry their own u")
 
 
 def _star_params(p: "EmbeddedPolytrope.Params") -> Polytrope.Params:

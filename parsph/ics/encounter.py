@@ -87,6 +87,7 @@ class Encounter:
 
     @staticmethod
     def requirements(p: "Encounter.Params", scene) -> list:
+        _require_gravity(scene, "encounter")
         return [r for k in (1, 2) for r in body_requirements(_body(p, k), scene)]
 
     @staticmethod

@@ -29,10 +29,12 @@ def density_noise(domain: Domain, rho: np.ndarray) -> float:
 
 
 def relax(n: int, n_neigh: int = 50, seed: int = 1, max_steps: int = 300,
-          tolerance: float = 0.01, comm=None) -> tuple[np.ndarray | None, list[float]]:
+          tolerance: float = 0.01, comm=None) -> tuple[np.ndarray | None, list[float], float]:
     """Positions of a relaxed n-particle glass in [0, 1)^3 in particle-ID order
-    (on rank 0; None elsewhere) and the density noise after each step (stops when
-    10 steps improve it by less than ``tolerance``). Collective over ``comm``."""
+    (on rank 0; None elsewhere), the density noise after each step (stops when
+    10 steps improve it by less than ``tolerance``) and the seconds of the step
+    loop (without the set-up and first evaluation, which may compile kernels).
+    Collective over ``comm``."""
     from parsph.engine import Simulation
     from parsph.scene import build_scene
 
@@ -50,8 +52,9 @@ def relax(n: int, n_neigh: int = 50, seed: int = 1, max_steps: int = 300,
             progress.tick(lambda: f"step {len(noise) - 1}, density noise {noise[-1]:.3g}")
             if len(noise) > 10 and noise[-11] - noise[-1] < tolerance * noise[-11]:
                 break
+        loop_seconds = progress.elapsed
         out = by_id(sim, ("pos",))
-    return (out["pos"] if out else None), noise
+    return (out["pos"] if out else None), noise, loop_seconds
 
 
 def make_glass(req: GlassRequest, comm=None) -> None:
@@ -60,7 +63,7 @@ def make_glass(req: GlassRequest, comm=None) -> None:
     say(domain, f"relaxing {req.describe()} on {domain.size} rank(s); stored in "
                 f"{req.path.parent} for the next runs ...")
     progress = Progress(domain)
-    pos, noise = relax(req.n, req.n_neigh, req.seed, comm=comm)
+    pos, noise, loop = relax(req.n, req.n_neigh, req.seed, comm=comm)
     store_once(domain, req.path, lambda: write_glass(req.path, pos, noise))
-    say(domain, f"glass relaxed in {progress.elapsed:.1f} s, {len(noise) - 1} steps: density "
-                f"noise {noise[0]:.3g} -> {noise[-1]:.3g}")
+    say(domain, f"glass relaxed in {progress.elapsed:.1f} s ({loop:.1f} s in {len(noise) - 1} "
+                f"steps): density noise {noise[0]:.3g} -> {noise[-1]:.3g}")

@@ -25,7 +25,9 @@ def virial_ratio(domain: Domain, store) -> float:
 def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
     """Evolve the relaxation scene with damped velocities, collectively over
     ``comm``; on rank 0 (None elsewhere) the positions and SPH densities in
-    particle-ID order, the history of E_kin/|E_grav| and the step count."""
+    particle-ID order, the history of E_kin/|E_grav|, the step count and the
+    seconds of the step loop (without the set-up and first evaluation, which
+    may compile kernels)."""
     from parsph.engine import Simulation
     from parsph.scene import build_scene
 
@@ -42,13 +44,14 @@ def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
             history.append((sim.t, virial_ratio(domain, sim.store)))
             progress.tick(lambda: f"t = {sim.t:.4g} of {t_end:.4g}, {sim.step_count} steps, "
                                   f"E_kin/|E_grav| {history[-1][1]:.2e}")
+        loop_seconds = progress.elapsed
         # one more force evaluation: the densities of the final positions
         sim.sort_and_build()
         sim.evaluate(sim.store["vel"], None)
         out = by_id(sim, ("pos", "rho"))
     if out is None:
         return None
-    return dict(out, history=np.array(history), steps=sim.step_count)
+    return dict(out, history=np.array(history), steps=sim.step_count, loop_seconds=loop_seconds)
 
 
 def make_star(req: RelaxedStarRequest, comm=None) -> None:
@@ -61,5 +64,6 @@ def make_star(req: RelaxedStarRequest, comm=None) -> None:
     store_once(domain, req.path, lambda: write_relaxed(req, out))
     if out is not None:
         hist = out["history"]
-        say(domain, f"relaxed in {progress.elapsed:.1f} s, {out['steps']} steps: "
+        say(domain, f"relaxed in {progress.elapsed:.1f} s ({out['loop_seconds']:.1f} s in "
+                    f"{out['steps']} steps): "
                     f"E_kin/|E_grav| {hist[:, 1].max():.2e} at most, {hist[-1, 1]:.2e} at the end")
