@@ -101,32 +101,3 @@ class Effect:
 
     def energies(self, ctx) -> dict[str, float]:
         return {}
-
-
-def assemble(scene) -> list[Effect]:
-    """The effects a scene asks for, and nothing else."""
-    from parsph.physics.conductivity import PriceConductivity
-    from parsph.physics.density import SPHDensity
-    from parsph.physics.eos import EquationOfState
-    from parsph.physics.gravity import SelfGravity
-    from parsph.physics.hydro import PressureForce
-    from parsph.physics.smoothing import SmoothingLength
-    from parsph.physics.viscosity import MonaghanGingold
-
-    effects: list[Effect] = []
-    if scene.needs_h:
-        effects.append(SmoothingLength(scene))
-    if scene.hydro is not None:
-        effects.append(SPHDensity(scene))
-        effects.append(EquationOfState(scene))
-        effects.append(PressureForce(scene))
-    if scene.viscosity is not None:
-        effects.append(MonaghanGingold(scene))
-    if scene.conductivity is not None:
-        effects.append(PriceConductivity(scene))
-    if scene.gravity is not None:
-        effects.append(SelfGravity(scene))
-    for table, cls in REGISTERED.items():
-        if table in scene.extra:
-            effects.append(cls(scene))
-    return effects

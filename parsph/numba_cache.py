@@ -18,9 +18,14 @@ PACKAGE = Path(__file__).resolve().parent
 STAMP = "parsph-sources.sha1"
 
 
+def sources() -> list[Path]:
+    """parsph's own source files (not what is generated into a __pycache__)."""
+    return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
+
+
 def source_digest() -> str:
     h = hashlib.sha1()
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in sources():
         h.update(str(path.relative_to(PACKAGE)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()
@@ -29,7 +34,7 @@ def source_digest() -> str:
 def cache_dirs() -> list[Path]:
     """Where numba keeps parsph's kernels: the __pycache__ beside each source
     folder, or the folders numba derives from them under NUMBA_CACHE_DIR."""
-    folders = sorted({p.parent for p in PACKAGE.rglob("*.py")})
+    folders = sorted({p.parent for p in sources()})
     root = os.environ.get("NUMBA_CACHE_DIR")
     if not root:
         return [f / "__pycache__" for f in folders]

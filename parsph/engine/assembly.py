@@ -1,15 +1,41 @@
-"""What a scene asks for, assembled: the fields to allocate, the initial
-particles (this rank's share), and the pipeline as ``parsph info`` shows it."""
+"""What a scene asks for, assembled: its effects, the fields to allocate, the
+initial particles (this rank's share), and the pipeline as ``parsph info``
+shows it."""
 from __future__ import annotations
 
 import numpy as np
 
-from parsph.effects import STAGE_ORDER
+from parsph.effects import REGISTERED, STAGE_ORDER, Effect
 from parsph.ics import GENERATORS
 from parsph.parallel import Domain
 from parsph.particles import ParticleStore
 
 BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
+
+
+def assemble(scene) -> list[Effect]:
+    """The effects a scene asks for, and nothing else, in pipeline order."""
+    from parsph.physics.conductivity import PriceConductivity
+    from parsph.physics.density import SPHDensity
+    from parsph.physics.eos import EquationOfState
+    from parsph.physics.gravity import SelfGravity
+    from parsph.physics.hydro import PressureForce
+    from parsph.physics.smoothing import SmoothingLength
+    from parsph.physics.viscosity import MonaghanGingold
+
+    effects: list[Effect] = []
+    if scene.needs_h:
+        effects.append(SmoothingLength(scene))
+    if scene.hydro is not None:
+        effects += [SPHDensity(scene), EquationOfState(scene), PressureForce(scene)]
+    if scene.viscosity is not None:
+        effects.append(MonaghanGingold(scene))
+    if scene.conductivity is not None:
+        effects.append(PriceConductivity(scene))
+    if scene.gravity is not None:
+        effects.append(SelfGravity(scene))
+    effects += [cls(scene) for table, cls in REGISTERED.items() if table in scene.extra]
+    return effects
 
 
 def declared_fields(scene, effects, integrator) -> list[str]:

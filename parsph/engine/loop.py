@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from parsph.effects import assemble
 import parsph.engine.health as health
 import parsph.engine.restart as restart
-from parsph.engine.assembly import declared_fields, initial_store, my_share, pipeline
+from parsph.engine.assembly import assemble, declared_fields, initial_store, my_share, pipeline
 from parsph.engine.blocksteps import NeighbourMinima
 from parsph.engine.context import ForceContext
 from parsph.engine.evaluate import Evaluator
