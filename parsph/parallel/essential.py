@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from parsph.physics.gravity import GROUP_SIZE, accepts, combine_top, node_moments
+from parsph.physics.gravity import accepts, combine_top, node_moments
 from parsph.tree.octree import node_hboxes, node_hmax
-from parsph.tree.search import walk_groups
+from parsph.tree.search import GROUP_SIZE, walk_groups
 
 #: per node sent: M, com (3), Q (6), hbox_lo (3), hbox_hi (3), size
 NODE_REC = 17

@@ -82,6 +82,13 @@ class EquationOfState(Effect):
         return {"eos": self.pressure}
 
     def pressure(self, ctx) -> None:
+        """P, cs and P/rho^2 of every own row, the inactive ones of a block step
+        included (not only ``ctx.out``'s rows): an inactive particle serves as a
+        neighbour at its predicted state, rho drifted by the continuity equation
+        and u predicted to the force time, and its pressure must be the one of
+        that state (P/rho^2 from an old P and a drifted rho would be neither).
+        Nothing reads an inactive row's previous P or cs: its time-step criteria
+        count only at its own boundaries, where it is active and evaluated anew."""
         s, own, p = ctx.store, ctx.own, self.p
         rho = s["rho"][own]
         if p.kind == "ideal":

@@ -34,12 +34,11 @@ from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.tree.octree import boxes_dist2, box_dist2
+from parsph.tree.search import GROUP_SIZE  # noqa: F401  (the walk groups; still read from here)
 
 NONE, PLUMMER, KERNEL = 0, 1, 2
 SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}
 GEOMETRIC, RELATIVE = 0, 1
-#: particles per group walk
-GROUP_SIZE = 64
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -239,9 +238,8 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
     no kernel overlap (the box is farther than ``reach`` from the node's h-box)
     and the opening criterion at the box's point nearest to the centre of mass.
     Monotone: a box inside g, with a smaller reach and a larger amin, accepts too.
-    The walk in :func:`_walk_range` writes the same test out (a call per visited
-    node is slow); should the two ever differ, a walk meets a ``pruned`` node and
-    the run stops, which the multi-rank tests would show."""
+    The walk (:func:`_walk_range`) and the export (:mod:`parsph.parallel.essential`)
+    both call it, so a walk never needs a node the export pruned."""
     if boxes_dist2(glo, ghi, g, hbox_lo, hbox_hi, node) <= reach * reach:
         return False
     d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, g, zero)
@@ -394,18 +392,10 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
         npart = 0
         node = 0
         while node < nn:
-            # the test of :func:`accepts`, written out: numba does not inline it here,
-            # and a call per visited node made the 51,000-particle walk 58% slower
-            # (a node holding group particles overlaps the group's box: never accepted)
-            ok = boxes_dist2(glo, ghi, 0, hbox_lo, hbox_hi, node) > reach * reach
-            if ok:
-                d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, 0, zero)
-                l2 = size[node] * size[node]
-                if criterion == GEOMETRIC:
-                    ok = l2 < th2 * d2
-                else:
-                    ok = G * M[node] * l2 < alpha * amin * d2 * d2
-            if ok:
+            # the one criterion of the essential-tree export, inlined (a node holding
+            # group particles overlaps the group's box: never accepted)
+            if accepts(glo, ghi, 0, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
+                       criterion, alpha, G, zero):
                 nodes[nnod] = node
                 nnod += 1
                 node = nxt[node]

@@ -161,6 +161,7 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
 
 # ---- group walks: one tree walk per leaf, shared by the leaf's particles ----
 
+#: particles per walk group, of the neighbour walks and of the gravity walks alike
 GROUP_SIZE = 64
 
 
