@@ -90,10 +90,10 @@ def test_subset_gravity_within_the_force_error(tmp_path):
 
 def _run_to(name, sets, tmp_path):
     sim = _initialised(name, sets, tmp_path)
-    e0 = conserved(sim)
+    e0 = conserved(sim.view)
     sim.advance()
     w = sim.work
-    return sim, e0, conserved(sim), w["updates"], w["evaluations"], w["woken"]
+    return sim, e0, conserved(sim.view), w["updates"], w["evaluations"], w["woken"]
 
 
 def test_sedov_blast_with_block_steps(tmp_path):

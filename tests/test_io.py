@@ -145,10 +145,10 @@ def test_restart_switches_to_block_steps(tmp_path):
     resumed = Simulation.from_checkpoint(ckpt, comm=MPI.COMM_SELF, out_dir=tmp_path / "block",
                                          sets=["integrator.block_levels=3", "run.max_steps=13"],
                                          quiet=True)
-    e0 = conserved(resumed)
+    e0 = conserved(resumed.view)
     resumed.run()
     assert resumed.step_count == 13 and resumed.integrator.name == "leapfrog.block"
-    e1 = conserved(resumed)
+    e1 = conserved(resumed.view)
     assert abs(e1["E_tot_int"] - e0["E_tot_int"]) < 1e-4 * abs(e0["E_tot_int"])
 
 
@@ -289,7 +289,7 @@ def test_gathered_write_without_parallel_hdf5(tmp_path, monkeypatch):
     sim = sim_of("sod", ["run.t_end=0.002"], tmp_path / "a")
     sim.run()
     monkeypatch.setattr(snapshot, "PARALLEL_HDF5", False)
-    snapshot.write_snapshot(tmp_path / "gathered.h5", sim)
+    snapshot.write_snapshot(tmp_path / "gathered.h5", sim.view)
     with h5py.File(tmp_path / "gathered.h5") as g, h5py.File(tmp_path / "a" / "snap_0001.h5") as f:
         for k in f["PartType0"]:
             assert np.array_equal(f["PartType0"][k][...], g["PartType0"][k][...]), k

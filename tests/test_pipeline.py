@@ -139,7 +139,8 @@ def test_isothermal_step_never_touches_u(integrator, tmp_path, monkeypatch):
                         lambda store, name: touched.add(name) or getitem(store, name))
     energies = []
     evaluate = sim.evaluate
-    monkeypatch.setattr(sim, "evaluate", lambda vel, u: energies.append(u) or evaluate(vel, u))
+    monkeypatch.setattr(sim, "evaluate",
+                        lambda vel, u, *rest: energies.append(u) or evaluate(vel, u, *rest))
     sim.run()  # first snapshot, one step, final snapshot
     assert sim.step_count == 1 and touched >= {"pos", "vel", "acc", "rho", "P"}
     assert not touched & {"u", "du", "upred"}

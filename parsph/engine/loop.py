@@ -98,7 +98,8 @@ class Simulation:
         self.restarted = False
         self.units = Units.from_scene(scene.units)
         self.stepping = Stepping(self)
-        self.output = RunOutput(RunView(self), out_dir, quiet=quiet, overwrite=overwrite)
+        self.view = RunView(self)  # what output and diagnostics read of the run
+        self.output = RunOutput(self.view, out_dir, quiet=quiet, overwrite=overwrite)
 
     # ---- the clock, for callers of the step loop --------------------------
     @property

@@ -29,15 +29,28 @@ class Stepping:
         self.timers = sim.timers
         self.domain = sim.domain
         self.wrap_periodic = sim.order.wrap_periodic
-        self.check_dt = sim.check_dt
-        self.sort_and_build = sim.sort_and_build
-        self.evaluate = sim.evaluate
-        self.criteria = sim.particle_timesteps
 
     @property
     def store(self) -> ParticleStore:
         """This rank's particles (a new store after particles migrated)."""
         return self._sim.store
+
+    def sort_and_build(self) -> None:
+        """Canonical order, domains and trees anew (collective)."""
+        self._sim.sort_and_build()
+
+    def evaluate(self, vel: np.ndarray, u: np.ndarray | None,
+                 active: np.ndarray | None = None) -> None:
+        """A force evaluation with v (and u) at the force time, of ``active`` or all."""
+        self._sim.evaluate(vel, u, active)
+
+    def criteria(self) -> dict[str, np.ndarray]:
+        """Each time-step criterion's largest stable step per own particle."""
+        return self._sim.particle_timesteps()
+
+    def check_dt(self, dt: float) -> None:
+        """Stop the run with a diagnosis if dt fell below the floor."""
+        self._sim.check_dt(dt)
 
     def neighbour_min(self, values: np.ndarray) -> np.ndarray:
         return self._sim.minima.neighbour_min(self._sim.store, self._sim.order.keys, values)
