@@ -29,11 +29,11 @@ def run_scene(name: str, sets: list[str], tmp_path, comm=None):
     """Run a catalogue scene in-process; return the finished Simulation."""
     from mpi4py import MPI
 
-    from parsph.engine import Simulation
+    from parsph.prepare import simulation
     from parsph.scene import load_scene
 
     scene = load_scene(name, sets)
-    sim = Simulation(scene, comm=comm if comm is not None else MPI.COMM_SELF,
+    sim = simulation(scene, comm=comm if comm is not None else MPI.COMM_SELF,
                      out_dir=tmp_path, quiet=True)
     sim.run()
     return sim

@@ -9,7 +9,7 @@ import pytest
 from mpi4py import MPI
 from scipy.spatial.distance import pdist
 
-from parsph.engine import Simulation
+from parsph.prepare import prepare, simulation
 from parsph.errors import SceneError
 from parsph.ics import GENERATORS
 from parsph.ics.cloud import RotatingCloud, omega_of_beta, perturb_azimuth
@@ -23,6 +23,7 @@ T_FF = math.sqrt(3.0 * math.pi / (32.0 * RHO0))
 
 def cloud(sets):
     scene = load_scene("cloud_collapse", sets)
+    prepare(scene, MPI.COMM_SELF)
     return scene, RotatingCloud.generate(scene.initial, scene)
 
 
@@ -116,7 +117,7 @@ def collapse(tmp_path, rho_1, t_end, extra=()):
     sets = ["initial.n=2000", f"eos.rho_1={rho_1!r}", f"eos.rho_2={5.7e5 * rho_1!r}",
             f"eos.rho_3={1e10 * rho_1!r}", f"run.t_end={t_end!r}", "run.output_every=0",
             "run.snapshots=false", *extra]
-    sim = Simulation(load_scene("cloud_collapse", sets), comm=MPI.COMM_SELF, out_dir=tmp_path,
+    sim = simulation(load_scene("cloud_collapse", sets), comm=MPI.COMM_SELF, out_dir=tmp_path,
                      quiet=True)
     sim.run()
     diag = np.genfromtxt(tmp_path / "diagnostics.csv", delimiter=",", names=True)

@@ -7,7 +7,7 @@ import pytest
 from mpi4py import MPI
 from scipy.integrate import solve_ivp
 
-from parsph.engine import Simulation
+from parsph.prepare import simulation
 from parsph.errors import SceneError
 from parsph.ics.encounter import orbit_state, time_to_pericentre
 from parsph.scene import load_scene
@@ -43,7 +43,7 @@ def test_orbit_state_and_time_to_pericentre(e):
 def encounter(sets, tmp):
     scene = load_scene("capture", ["initial.n_1=600", "initial.n_2=200", "initial.relax=0",
                                    "initial.base=lattice"] + sets)
-    return Simulation(scene, comm=MPI.COMM_SELF, out_dir=tmp, quiet=True), scene
+    return simulation(scene, comm=MPI.COMM_SELF, out_dir=tmp, quiet=True), scene
 
 
 def test_bodies_placed_on_the_orbit(tmp_path):

@@ -2,7 +2,10 @@
 import numpy as np
 from scipy.spatial import cKDTree
 
+from mpi4py import MPI
+
 from parsph.ics import glass as G
+from parsph.prepare.glass import make_glass
 
 
 def axis_alignment(pos: np.ndarray) -> float:
@@ -19,6 +22,7 @@ def axis_alignment(pos: np.ndarray) -> float:
 
 def test_glass_is_smooth_isotropic_and_stored(tmp_path, monkeypatch, run):
     monkeypatch.setenv("PARSPH_CACHE", str(tmp_path / "cache"))
+    make_glass(G.GlassRequest(2000, 50, 3), MPI.COMM_SELF)
     pos = G.glass(2000, n_neigh=50, seed=3)
     path = G.glass_path(2000, 50, 3)
     assert path.exists()
@@ -65,11 +69,9 @@ def test_polytrope_stretched_from_a_glass(tmp_path, monkeypatch, run):
 
 
 def initial_positions(sim):
-    from mpi4py import MPI
+    from parsph.prepare import simulation
 
-    from parsph.engine import Simulation
-
-    return Simulation(sim.scene, comm=MPI.COMM_SELF, out_dir=sim.output.dir / "ics",
+    return simulation(sim.scene, comm=MPI.COMM_SELF, out_dir=sim.output.dir / "ics",
                       quiet=True).store["pos"]
 
 

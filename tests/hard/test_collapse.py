@@ -45,10 +45,10 @@ def test_cold_evrard_collapse(run, tmp_path):
 def initial_positions(name, sets, tmp_path):
     from mpi4py import MPI
 
-    from parsph.engine import Simulation
+    from parsph.prepare import simulation
     from parsph.scene import load_scene
 
-    return Simulation(load_scene(name, sets), comm=MPI.COMM_SELF, out_dir=tmp_path / "ics",
+    return simulation(load_scene(name, sets), comm=MPI.COMM_SELF, out_dir=tmp_path / "ics",
                       quiet=True).store["pos"]
 
 

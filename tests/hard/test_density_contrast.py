@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from parsph.engine import Simulation
+from parsph.prepare import simulation
 from parsph.scene import build_scene
 
 pytestmark = pytest.mark.hard
@@ -59,7 +59,7 @@ def snapshots(path):
 
 
 def test_dense_polytrope_in_diffuse_medium(tmp_path):
-    sim = Simulation(build_scene(scene_raw()), comm=MPI.COMM_SELF, out_dir=tmp_path,
+    sim = simulation(build_scene(scene_raw()), comm=MPI.COMM_SELF, out_dir=tmp_path,
                      quiet=True)
     sim.run()
     assert sim.t == pytest.approx(T_END)

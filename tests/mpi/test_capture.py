@@ -9,7 +9,7 @@ from mpi4py import MPI
 
 from parsph.analysis.encounter import encounter_track
 from parsph.analysis.errors import read_diagnostics
-from parsph.engine import Simulation
+from parsph.prepare import simulation
 from parsph.ics.encounter import time_to_pericentre
 from parsph.scene import load_scene
 
@@ -25,7 +25,7 @@ def test_capture_through_pericentre(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("capture") if comm.Get_rank() == 0 else None
     tmp = comm.bcast(tmp)
     scene = load_scene("capture", SETS)
-    sim = Simulation(scene, comm=comm, out_dir=tmp, quiet=True)
+    sim = simulation(scene, comm=comm, out_dir=tmp, quiet=True)
     sim.run()
     comm.Barrier()
     p = scene.initial

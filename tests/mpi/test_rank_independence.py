@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from parsph.engine import Simulation
+from parsph.prepare import simulation
 from parsph.scene import load_scene
 
 CASES = {
@@ -48,7 +48,7 @@ FIELDS = ("id", "pos", "vel", "u", "h", "rho", "acc", "phi")
 
 
 def simulate(name, sets, comm, tmp):
-    sim = Simulation(load_scene(name, sets + ["run.snapshots=false"]), comm=comm, out_dir=tmp,
+    sim = simulation(load_scene(name, sets + ["run.snapshots=false"]), comm=comm, out_dir=tmp,
                      quiet=True)
     sim.run()
     return sim
