@@ -53,7 +53,7 @@ def snapshot_bench(n_side: int, comm, json_path: str | None) -> dict:
         path = Path(tmp) / "collective.h5"
         comm.Barrier()
         t0 = _time.perf_counter()
-        write_snapshot(path, sim)
+        write_snapshot(path, sim.view)
         wall = _time.perf_counter() - t0
         result = {"case": "snapshot", "particles": sim.store.n, "ranks": comm.Get_size(),
                   "parallel_hdf5": PARALLEL_HDF5}
@@ -99,13 +99,14 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         sim = simulation(scene, comm=comm, out_dir=tmp, quiet=True)
         # the first step compiles whatever the first evaluation did not
         compile_s = measure.warm(lambda: (sim.initialise(), sim.step()))
-        sim.timers = type(sim.timers)()
+        # zeroed in place: the engine's parts hold this Timers object, not the attribute
+        sim.timers.total = dict.fromkeys(sim.timers.total, 0.0)
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
         gath0 = dom.bytes_gathered
-        e0 = conserved(sim)
+        e0 = conserved(sim.view)
         _, wall = measure.timed(lambda: [sim.step() for _ in range(steps)], dom.barrier)
-        e1 = conserved(sim)
+        e1 = conserved(sim.view)
         sim.output.close()
     nranks = dom.size
     n_total = dom.n_total()
@@ -371,9 +372,9 @@ def _run_to_end(scene, comm) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         sim = simulation(scene, comm=comm, out_dir=comm.bcast(tmp, root=0), quiet=True)
         sim.initialise()
-        e0 = conserved(sim)
+        e0 = conserved(sim.view)
         _, wall = measure.timed(sim.advance, sim.domain.barrier)
-        e1 = conserved(sim)
+        e1 = conserved(sim.view)
         sim.output.close(final_snapshot=False)
     dom, work = sim.domain, sim.work
     return {"wall_seconds": wall, "steps": sim.step_count,

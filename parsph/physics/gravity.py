@@ -238,8 +238,9 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
     no kernel overlap (the box is farther than ``reach`` from the node's h-box)
     and the opening criterion at the box's point nearest to the centre of mass.
     Monotone: a box inside g, with a smaller reach and a larger amin, accepts too.
-    The walk (:func:`_walk_range`) and the export (:mod:`parsph.parallel.essential`)
-    both call it, so a walk never needs a node the export pruned."""
+    The walk in :func:`_walk_range` writes the same test out (a call per visited
+    node is slow); should the two ever differ, a walk meets a ``pruned`` node and
+    the run stops, which the multi-rank tests would show."""
     if boxes_dist2(glo, ghi, g, hbox_lo, hbox_hi, node) <= reach * reach:
         return False
     d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, g, zero)
@@ -392,10 +393,18 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
         npart = 0
         node = 0
         while node < nn:
-            # the one criterion of the essential-tree export, inlined (a node holding
-            # group particles overlaps the group's box: never accepted)
-            if accepts(glo, ghi, 0, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
-                       criterion, alpha, G, zero):
+            # the test of :func:`accepts`, written out: calling it here, even with
+            # inline="always", made the gravity phase of bench evrard 12-34% slower
+            # (paired runs); a node holding group particles overlaps the group's box
+            ok = boxes_dist2(glo, ghi, 0, hbox_lo, hbox_hi, node) > reach * reach
+            if ok:
+                d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, 0, zero)
+                l2 = size[node] * size[node]
+                if criterion == GEOMETRIC:
+                    ok = l2 < th2 * d2
+                else:
+                    ok = G * M[node] * l2 < alpha * amin * d2 * d2
+            if ok:
                 nodes[nnod] = node
                 nnod += 1
                 node = nxt[node]
