@@ -231,4 +231,5 @@ def test_checkers_on_a_made_up_graph(tmp_path):
     assert mpi_outside(external) == ["parsph.units:1"]
     assert cycles(edges) == [["parsph.engine.loop", "parsph.units", "parsph.prepare.glass",
                               "parsph.engine.loop"]]
-    assert prepare_importers(edges) == ["parsph.units:2 -> parsph.prepare.glass"]
+    assert prepare_importers(edges) == ["parsph.units:2 -> parsph.prepare",
+                                        "parsph.units:2 -> parsph.prepare.glass"]
