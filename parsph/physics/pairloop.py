@@ -105,8 +105,7 @@ class PairTerm:
     #: import lines the snippets need (inline helpers of the term's module)
     imports: ClassVar[tuple[str, ...]] = ()
 
-    def variant(self) -> tuple:
-        """The parameters that change the generated code (hashable)."""
+    def variant(self) -> tuple:  # the parameters that change the generated code
         return ()
 
     def params(self) -> tuple[str, ...]:
@@ -114,27 +113,22 @@ class PairTerm:
         several terms use is one argument (the same array)."""
         return ()
 
-    def arguments(self, ctx) -> tuple:
-        """Their values for this evaluation, in the order of :meth:`params`."""
+    def arguments(self, ctx) -> tuple:  # their values now, in the order of params()
         return ()
 
-    def target_start(self) -> str:
+    def target_start(self) -> str:  # per target, before its neighbours
         return ""
 
-    def pair(self) -> str:
-        """Per pair, before any coefficient is used."""
+    def pair(self) -> str:  # per pair, before any coefficient is used
         return ""
 
-    def momentum(self) -> str:
-        """An expression added to the pair's momentum coefficient ('' for none)."""
+    def momentum(self) -> str:  # an expression added to the momentum coefficient, or ''
         return ""
 
-    def energy(self) -> str:
-        """An expression added to the pair's energy coefficient ('' for none)."""
+    def energy(self) -> str:  # an expression added to the energy coefficient, or ''
         return ""
 
-    def energy_statements(self) -> str:
-        """Per pair, after the energy update (only with an energy equation)."""
+    def energy_statements(self) -> str:  # per pair, after the energy update
         return ""
 
     def accumulate(self, momentum: str, energy: str, energy_statements: str) -> str:
@@ -142,7 +136,7 @@ class PairTerm:
         other terms' coefficient parts here (' + a + b', and statements)."""
         return ""
 
-    def target_end(self) -> str:
+    def target_end(self) -> str:  # per target, after its neighbours
         return ""
 
     def signal_speed(self, ctx, c):
@@ -270,6 +264,7 @@ def _drop_stale(folder: Path, digest: str) -> None:
 
 
 def _import(path: Path, name: str):
+    # registered before it runs: numba's cached code finds its module by this name
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
