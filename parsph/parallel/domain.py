@@ -94,6 +94,10 @@ class Domain:
     def allgather(self, obj) -> list:
         return self.comm.allgather(obj) if self.size > 1 else [obj]
 
+    def gather(self, obj) -> list | None:
+        """Every rank's ``obj`` in rank order on rank 0 (None elsewhere)."""
+        return self.comm.gather(obj, root=0) if self.size > 1 else [obj]
+
     def bcast(self, obj):
         return self.comm.bcast(obj, root=0) if self.size > 1 else obj
 

@@ -10,16 +10,52 @@ import numpy as np
 
 from parsph.ics.relax import RelaxedStarRequest, write_relaxed
 from parsph.parallel import Domain
-from parsph.prepare.collective import Progress, by_id, canonical, say, scratch_folder, store_once
+from parsph.prepare.collective import Progress, by_id, say, scratch_folder, store_once
 
 
-def virial_ratio(domain: Domain, store) -> float:
-    """Kinetic energy over |potential energy|: how far from rest the star is
-    (sums over the canonical order: the same bits on every rank count)."""
-    ke = 0.5 * float(np.sum(canonical(domain, store["mass"] * np.sum(store["vel"] ** 2, axis=1))))
-    pe = 0.5 * float(np.sum(canonical(domain, store["mass"] * store["phi"]))) \
-        if "phi" in store else 0.0
+#: most steps whose energy terms travel to rank 0 together (one collective per batch)
+HISTORY_BATCH = 32
+#: and at most this many float64 terms in a batch (the memory it takes on rank 0)
+HISTORY_TERMS = 4_000_000
+
+
+def virial_ratio(ke_terms: np.ndarray, pe_terms: np.ndarray | None) -> float:
+    """Kinetic energy over |potential energy| from the per-particle m v^2 and
+    m phi in the canonical order: how far from rest the star is."""
+    ke = 0.5 * float(np.sum(ke_terms))
+    pe = 0.5 * float(np.sum(pe_terms)) if pe_terms is not None else 0.0
     return ke / abs(pe) if pe else ke
+
+
+class VirialHistory:
+    """(t, E_kin/|E_grav|) after each step on rank 0. Each rank keeps its rows'
+    energy terms of a batch of steps; rank 0 gathers them, concatenates them in
+    rank order (the canonical order, so the sums have the same bits on any rank
+    count) and sums: one collective per batch, not per step."""
+
+    def __init__(self, domain: Domain, n_total: int) -> None:
+        self.domain = domain
+        self.batch = max(1, min(HISTORY_BATCH, HISTORY_TERMS // max(1, 2 * n_total)))
+        self.pending: list[tuple[float, np.ndarray, np.ndarray | None]] = []
+        self.rows: list[tuple[float, float]] = []
+
+    def add(self, t: float, store) -> None:
+        pe = store["mass"] * store["phi"] if "phi" in store else None
+        self.pending.append((t, store["mass"] * np.sum(store["vel"] ** 2, axis=1), pe))
+        if len(self.pending) >= self.batch:
+            self.flush()
+
+    def flush(self) -> None:
+        parts = self.domain.gather(self.pending)
+        if parts is not None:
+            for k, (t, _, pe) in enumerate(self.pending):
+                ke_terms = np.concatenate([p[k][1] for p in parts])
+                pe_terms = None if pe is None else np.concatenate([p[k][2] for p in parts])
+                self.rows.append((t, virial_ratio(ke_terms, pe_terms)))
+        self.pending = []
+
+    def latest(self) -> str:
+        return f"E_kin/|E_grav| {self.rows[-1][1]:.2e}" if self.rows else "E_kin/|E_grav| -"
 
 
 def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
@@ -36,14 +72,16 @@ def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
         sim = Simulation(build_scene(raw), comm=comm, out_dir=tmp, quiet=True)
         sim.initialise()
         t_end = raw["run"]["t_end"]
-        history = [(0.0, virial_ratio(domain, sim.store))]
+        history = VirialHistory(domain, sim.domain.n_total())
+        history.add(0.0, sim.store)
         progress = Progress(domain)
         while sim.t < t_end * (1.0 - 1e-12):
             dt = sim.step()
             sim.store["vel"] *= math.exp(-dt / t_damp)
-            history.append((sim.t, virial_ratio(domain, sim.store)))
+            history.add(sim.t, sim.store)
             progress.tick(lambda: f"t = {sim.t:.4g} of {t_end:.4g}, {sim.step_count} steps, "
-                                  f"E_kin/|E_grav| {history[-1][1]:.2e}")
+                                  f"{history.latest()}")
+        history.flush()
         loop_seconds = progress.elapsed
         # one more force evaluation: the densities of the final positions
         sim.sort_and_build()
@@ -51,7 +89,8 @@ def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
         out = by_id(sim, ("pos", "rho"))
     if out is None:
         return None
-    return dict(out, history=np.array(history), steps=sim.step_count, loop_seconds=loop_seconds)
+    return dict(out, history=np.array(history.rows), steps=sim.step_count,
+                loop_seconds=loop_seconds)
 
 
 def make_star(req: RelaxedStarRequest, comm=None) -> None:
