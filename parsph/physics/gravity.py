@@ -232,22 +232,30 @@ def _multipole(dx, dy, dz, m, q0, q1, q2, q3, q4, q5, quadrupole, G):
 
 
 @njit(cache=True, inline="always")
+def multipoles_serve(l2: float, d2: float, M, node: int, amin: float, th2: float,
+                     criterion: int, alpha: float, G: float) -> bool:
+    """The opening criterion, the one definition of it: a node of size^2 ``l2`` at
+    squared distance ``d2`` from the nearest point of the particles it would serve
+    is accepted geometrically (l/d < theta) or, relatively, when its estimated
+    force error G M l^2 / d^4 is below alpha times the smallest last |a|."""
+    if criterion == GEOMETRIC:
+        return l2 < th2 * d2
+    return G * M[node] * l2 < alpha * amin * d2 * d2
+
+
+@njit(cache=True, inline="always")
 def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2, criterion,
             alpha, G, zero):
     """Whether node's multipoles serve every particle of the box g of (glo, ghi):
     no kernel overlap (the box is farther than ``reach`` from the node's h-box)
     and the opening criterion at the box's point nearest to the centre of mass.
     Monotone: a box inside g, with a smaller reach and a larger amin, accepts too.
-    The walk in :func:`_walk_range` writes the same test out (a call per visited
-    node is slow); should the two ever differ, a walk meets a ``pruned`` node and
-    the run stops, which the multi-rank tests would show."""
+    The walk in :func:`_walk_range` makes the same two tests in line, with the same
+    :func:`multipoles_serve`."""
     if boxes_dist2(glo, ghi, g, hbox_lo, hbox_hi, node) <= reach * reach:
         return False
     d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, g, zero)
-    l2 = size[node] * size[node]
-    if criterion == GEOMETRIC:
-        return l2 < th2 * d2
-    return G * M[node] * l2 < alpha * amin * d2 * d2
+    return multipoles_serve(size[node] * size[node], d2, M, node, amin, th2, criterion, alpha, G)
 
 
 @njit(cache=True, error_model="numpy")
@@ -393,17 +401,15 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
         npart = 0
         node = 0
         while node < nn:
-            # the test of :func:`accepts`, written out: calling it here, even with
-            # inline="always", made the gravity phase of bench evrard 12-34% slower
-            # (paired runs); a node holding group particles overlaps the group's box
+            # :func:`accepts` with its tests in line (a call of it per visited node
+            # measured 12-34% slower in the gravity phase); the criterion itself is
+            # the one :func:`multipoles_serve`. A node holding group particles
+            # overlaps the group's box, so it is never accepted for the group.
             ok = boxes_dist2(glo, ghi, 0, hbox_lo, hbox_hi, node) > reach * reach
             if ok:
                 d2 = box_dist2(com[node, 0], com[node, 1], com[node, 2], glo, ghi, 0, zero)
-                l2 = size[node] * size[node]
-                if criterion == GEOMETRIC:
-                    ok = l2 < th2 * d2
-                else:
-                    ok = G * M[node] * l2 < alpha * amin * d2 * d2
+                ok = multipoles_serve(size[node] * size[node], d2, M, node, amin, th2,
+                                      criterion, alpha, G)
             if ok:
                 nodes[nnod] = node
                 nnod += 1
