@@ -9,7 +9,11 @@ TICKS / 2^k ticks (its level k) that begins on a multiple of its length:
   from its time-step criteria and gets the opening half kick of the next;
 * between sync points every particle drifts with its half-step velocity, and
   the force evaluation sees inactive neighbours at predicted velocities
-  (and internal energies) v + a (t - t_mid), with their last rho, P and h.
+  (and internal energies) v + a (t - t_mid), with rho and h drifted by the
+  continuity equation and P, cs recomputed from them by the EOS stage.
+
+An integrator receives the run's :class:`parsph.engine.views.Stepping` face
+(``run`` below), never the simulation.
 
 D is the largest step any particle allows, at most 2^block_levels times the
 smallest (and never past the next output). A level may fall (shorter step) at any

@@ -7,6 +7,7 @@ step is accepted when err = max_i max(|dx_i|/h_i, |dv_i| dt/h_i, |du_i|/u_i)
 <= tolerance, and the next step is dt (tolerance/err)^(1/2) * 0.9, at most
 twice the last and never above the stability (Courant, force) limits.
 A rejected step restores the state and retries with a shorter dt.
+``step(run, dt)`` receives the run's :class:`parsph.engine.views.Stepping` face.
 """
 from __future__ import annotations
 

@@ -2,7 +2,9 @@
 velocities and internal energies *predicted* to the force time,
 v_pred = v_{n+1/2} + a_n dt/2 and u_pred = u_{n+1/2} + du_n dt/2, so that
 viscosity and du/dt are not evaluated with half-step values (which costs
-energy conservation at order dt^2, as GADGET notes)."""
+energy conservation at order dt^2, as GADGET notes).
+
+``step(run, dt)`` receives the run's :class:`parsph.engine.views.Stepping` face."""
 from __future__ import annotations
 
 

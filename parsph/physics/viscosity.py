@@ -172,6 +172,10 @@ class MonaghanGingold(Effect):
         return {"switches": self.switch} if self.p.balsara else {}
 
     def switch(self, ctx) -> None:
+        """f for every own row, also the inactive ones under block steps (like the
+        EOS stage): an inactive neighbour is seen at its predicted state, with its
+        fresh cs and drifted h and the div v, curl v of its last evaluation; f enters
+        only as the pair mean (f_i + f_j) / 2 of active pairs."""
         s, own = ctx.store, ctx.own
         balsara_switch(s["divv"][own], s["curlv"][own], s["cs"][own], s["h"][own],
                        s["balsara"][own])
