@@ -9,37 +9,34 @@ PARSPH_CACHE is set, so that the preparation is fingerprinted too."""
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 import os
 import sys
 import tempfile
+from pathlib import Path
 
 import numpy as np
 
-CASES = {
-    "sod": ("sod", ["run.max_steps=20"]),
-    "sedov": ("sedov", ["initial.n=14", "run.max_steps=20"]),
-    "sphere_heun_balsara": ("sphere", ["run.max_steps=10", "integrator.kind=heun",
-                                       "viscosity.balsara=true"]),
-    "box_iterative_gaussian": ("box", ["initial.n=10", "run.max_steps=10", "hydro.n_neigh=40",
-                                       "hydro.h_method=iterative", "hydro.kernel=gaussian"]),
-    "evrard": ("evrard", ["initial.n=2000", "run.max_steps=20"]),
-    "plummer": ("plummer", ["initial.n=3000", "run.max_steps=20"]),
-    "plummer_direct": ("plummer", ["initial.n=500", "run.max_steps=5", "gravity.method=direct"]),
+TESTS = Path(__file__).resolve().parents[1] / "tests" / "mpi" / "test_rank_independence.py"
+
+
+def _test_cases() -> dict:
+    """The CASES of the rank-independence tests (one list of cases for both)."""
+    spec = importlib.util.spec_from_file_location("rank_independence_cases", TESTS)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.CASES
+
+
+#: the rank-independence cases of the test suite, and the catalogue scenes it lacks
+CASES = dict(_test_cases(), **{
     "noh": ("noh", ["initial.n=3000", "run.max_steps=20"]),
-    "noh_conductivity": ("noh", ["initial.n=3000", "run.max_steps=20", "conductivity.alpha_u=1",
-                                 "viscosity.reconstruct=false"]),
     "capture_quarter": ("capture", ["initial.n_1=1000", "initial.n_2=250", "gravity.theta=0.3",
                                     "run.max_steps=15"]),
-    "evrard_block": ("evrard", ["initial.n=2000", "run.max_steps=3", "integrator.block_levels=4"]),
-    "sedov_block": ("sedov", ["initial.n=14", "run.max_steps=2", "integrator.block_levels=5"]),
-    "plummer_block": ("plummer", ["initial.n=3000", "run.max_steps=3",
-                                  "integrator.block_levels=4"]),
-    "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",
-                                                "initial.relax=0", "run.max_steps=20"]),
     "cloud": ("cloud_collapse", ["run.max_steps=10"]),
     "oscillating_polytrope": ("oscillating_polytrope", ["run.max_steps=10"]),
-}
+})
 FIELDS = ("pos", "vel", "u", "h", "rho", "acc", "phi", "du")
 
 

@@ -19,7 +19,7 @@ from parsph.engine.blocksteps import NeighbourMinima
 from parsph.engine.context import ForceContext
 from parsph.engine.evaluate import Evaluator
 from parsph.engine.order import Ordering
-from parsph.engine.views import Clock, RunView, Stepping
+from parsph.engine.views import Clock, ClockFace, RunView, Stepping
 from parsph.engine.workstore import WorkStore
 from parsph.errors import SceneError
 from parsph.integrate import make_integrator
@@ -52,7 +52,7 @@ class RunResult:
     stopped: str = "end"  # or "signal": a checkpoint was written and the run stopped
 
 
-class Simulation:
+class Simulation(ClockFace):
     """One run of one scene on the ranks of ``comm``."""
 
     def __init__(self, scene, comm=None, out_dir: str | Path | None = None,
@@ -100,19 +100,6 @@ class Simulation:
         self.stepping = Stepping(self)
         self.view = RunView(self)  # what output and diagnostics read of the run
         self.output = RunOutput(self.view, out_dir, quiet=quiet, overwrite=overwrite)
-
-    # ---- the clock, for callers of the step loop --------------------------
-    @property
-    def t(self) -> float:
-        return self.clock.t
-
-    @property
-    def step_count(self) -> int:
-        return self.clock.step_count
-
-    @property
-    def dt_history(self) -> list:
-        return self.clock.dt_history
 
     # ---- the parts, composed ------------------------------------------------
     def wrap_periodic(self, pos: np.ndarray) -> None:

@@ -20,6 +20,24 @@ class Clock:
     dt_history: list = field(default_factory=list)
 
 
+class ClockFace:
+    """The clock's figures as attributes of the object that has ``clock``."""
+
+    clock: Clock
+
+    @property
+    def t(self) -> float:
+        return self.clock.t
+
+    @property
+    def step_count(self) -> int:
+        return self.clock.step_count
+
+    @property
+    def dt_history(self) -> list:
+        return self.clock.dt_history
+
+
 class Stepping:
     """An integrator's handle on a run: the particles, the force evaluation, the
     time-step criteria and (block steps) the limiter's neighbour minima."""
@@ -67,7 +85,7 @@ class Stepping:
             e.after_particle_steps(self._sim.ctx, rows, dt)
 
 
-class RunView:
+class RunView(ClockFace):
     """What output, diagnostics, snapshots and checkpoints read of a run."""
 
     def __init__(self, sim) -> None:
@@ -83,18 +101,6 @@ class RunView:
     @property
     def store(self) -> ParticleStore:
         return self._sim.store
-
-    @property
-    def t(self) -> float:
-        return self.clock.t
-
-    @property
-    def step_count(self) -> int:
-        return self.clock.step_count
-
-    @property
-    def dt_history(self) -> list:
-        return self.clock.dt_history
 
     @property
     def rebalances(self) -> int:
