@@ -23,6 +23,21 @@ MPI_HOME = "parsph.parallel"
 PREPARE = "parsph.prepare"
 #: the modules that must never reach parsph.prepare (with all they import)
 BELOW_PREPARE = ("parsph.engine", "parsph.ics")
+#: rooms (docs/architecture.md) and the rooms they must never import
+ABOVE = ("parsph.engine", "parsph.prepare", "parsph.cli", "parsph.bench", "parsph.study",
+         "parsph.measure", "parsph.warmup")
+FORBIDDEN = {
+    "parsph.kernels": ABOVE + ("parsph.physics", "parsph.tree", "parsph.parallel", "parsph.ics",
+                               "parsph.io", "parsph.integrate"),
+    "parsph.tree": ABOVE + ("parsph.physics", "parsph.parallel", "parsph.ics", "parsph.io",
+                            "parsph.integrate"),
+    "parsph.physics": ABOVE + ("parsph.parallel", "parsph.ics", "parsph.io", "parsph.integrate"),
+    "parsph.ics": ABOVE + ("parsph.physics", "parsph.parallel", "parsph.io", "parsph.integrate"),
+    "parsph.integrate": ABOVE + ("parsph.physics", "parsph.parallel", "parsph.ics", "parsph.io"),
+    "parsph.io": ABOVE + ("parsph.physics", "parsph.ics", "parsph.integrate"),
+    "parsph.parallel": ABOVE + ("parsph.ics", "parsph.io", "parsph.integrate"),
+    "parsph.engine": ABOVE[1:],
+}
 
 
 # ---- reading the source ----------------------------------------------------
@@ -30,6 +45,8 @@ def module_files(root: Path = ROOT) -> dict[str, Path]:
     """Module name -> file of every module of the package (``__init__`` for packages)."""
     out = {}
     for path in sorted(root.rglob("*.py")):
+        if "__pycache__" in path.parts:  # generated (the fused pair loops), not source
+            continue
         parts = path.relative_to(root.parent).with_suffix("").parts
         if parts[-1] == "__init__":
             parts = parts[:-1]
@@ -180,6 +197,13 @@ def prepare_importers(edges: dict[str, dict[str, int]], below=BELOW_PREPARE,
             if within(t, prepare)]
 
 
+def forbidden_imports(edges: dict[str, dict[str, int]], rules=FORBIDDEN) -> list[str]:
+    """'module:line -> target' of every import a room's rule forbids."""
+    return [f"{m}:{line} -> {t}" for room, banned in rules.items() for m in sorted(edges)
+            if within(m, room) for t, line in sorted(edges[m].items())
+            if any(within(t, b) for b in banned)]
+
+
 def spell(edges, cycle: list[str]) -> str:
     return " -> ".join(f"{a} (line {edges[a][b]})" for a, b in zip(cycle, cycle[1:])) + \
         f" -> {cycle[-1]}"
@@ -205,6 +229,11 @@ def test_no_import_cycles(graph):
 def test_prepare_above_engine_and_ics(graph):
     bad = prepare_importers(graph[0])
     assert not bad, f"{PREPARE} imported by the engine, ics or below: {', '.join(bad)}"
+
+
+def test_rooms_import_only_below(graph):
+    bad = forbidden_imports(graph[0])
+    assert not bad, "imports the rooms of docs/architecture.md forbid: " + ", ".join(bad)
 
 
 def test_graph_sees_every_import_form(graph):
@@ -233,3 +262,6 @@ def test_checkers_on_a_made_up_graph(tmp_path):
                               "parsph.engine.loop"]]
     assert prepare_importers(edges) == ["parsph.units:2 -> parsph.prepare",
                                         "parsph.units:2 -> parsph.prepare.glass"]
+    rules = {"parsph.units": ("parsph.prepare",), "parsph.engine": ("parsph.cli",)}
+    assert forbidden_imports(edges, rules) == ["parsph.units:2 -> parsph.prepare",
+                                               "parsph.units:2 -> parsph.prepare.glass"]
