@@ -1,0 +1,57 @@
+"""Finding and reading scene files: the catalogue shipped in :mod:`parsph.scenes`,
+paths on disk, TOML parsing, and :func:`load_scene` from a name to a :class:`Scene`."""
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from parsph.errors import SceneError
+from parsph.scene.build import build_scene
+from parsph.scene.model import Scene
+from parsph.scene.overrides import apply_overrides
+from parsph.scene.validate import nearest
+
+
+def catalogue() -> dict[str, Path]:
+    """Scene files shipped in parsph/scenes, by name."""
+    root = resources.files("parsph.scenes")
+    return {Path(p.name).stem: Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def scene_description(path: Path) -> str:
+    """First comment line of a scene file."""
+    for line in path.read_text().splitlines():
+        if line.startswith("#"):
+            return line.lstrip("# ").strip()
+    return ""
+
+
+def resolve(name_or_path: str) -> Path:
+    """The file of a catalogue name or a path; a one-line error for anything else."""
+    cat = catalogue()
+    if name_or_path in cat:
+        return cat[name_or_path]
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise SceneError(f"scene file '{p}' does not exist")
+        return p
+    raise SceneError(f"'{name_or_path}' is neither a scene file nor a catalogue scene: "
+                     f"{nearest(name_or_path, cat)}")
+
+
+def read_toml(path: Path) -> dict:
+    """The parsed TOML document of a scene file (bad TOML or a missing file: SceneError)."""
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: invalid TOML: {exc}") from None
+    except OSError as exc:
+        raise SceneError(f"cannot read scene '{path}': {exc.strerror}") from None
+
+
+def load_scene(name_or_path: str | None, sets: list[str] | None = None) -> Scene:
+    """Load a catalogue scene or TOML file, apply overrides, validate."""
+    path = resolve(name_or_path or "default")
+    return build_scene(apply_overrides(read_toml(path), sets or []))

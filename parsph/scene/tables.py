@@ -1,0 +1,173 @@
+"""The parameter dataclasses of the built-in scene tables, and the table registry.
+
+Each ``[table]`` of a scene file maps onto one dataclass here; :data:`TABLES`
+is the registry the validator reads (effects registered from outside the
+package add their tables to it at import time).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from parsph.params import param
+
+
+@dataclass(frozen=True)
+class RunParams:
+    name: str = param("run", "name of the run, used for the output folder")
+    t_end: float = param(1.0, "end time of the run", unit="time", min=0.0, min_exclusive=True)
+    max_steps: int = param(0, "stop after this many steps (0: no limit)", min=0)
+    output_every: float = param(0.0, "snapshot interval in time (0: only the first and last)",
+                                unit="time", min=0.0)
+    output_every_steps: int = param(0, "snapshot interval in steps (0: off)", min=0)
+    log_every: int = param(10, "print a step line every this many steps (every step goes "
+                           "to timing.csv)", min=1)
+    snapshots: bool = param(True, "write HDF5 snapshots")
+    threads: int = param(1, "numba threads per rank for the neighbour search, density, force "
+                         "and gravity loops (the same bits for any number)", min=1)
+
+
+@dataclass(frozen=True)
+class DomainParams:
+    dim: int = param(3, "number of spatial dimensions", choices=(1, 2, 3))
+    periodic: tuple[bool, bool, bool] = param((False, False, False), "periodic boundary per axis")
+    box_lo: tuple[float, float, float] = param((0.0, 0.0, 0.0), "lower corner of the periodic box",
+                                               unit="length")
+    box_hi: tuple[float, float, float] = param((1.0, 1.0, 1.0), "upper corner of the periodic box",
+                                               unit="length")
+    rebalance: float = param(1.05, "redraw the rank domains when the max/mean of the measured "
+                             "cost per rank would exceed this", min=1.0)
+
+
+@dataclass(frozen=True)
+class HydroParams:
+    kernel: str = param("cubic", "smoothing kernel: M4 cubic spline or truncated Gaussian",
+                        choices=("cubic", "gaussian"))
+    n_neigh: int = param(0, "neighbour number N_N (0: 5, 20, 50 in 1, 2, 3D)", min=0)
+    h_method: str = param("exact", "exact k-th-neighbour h, or the iterative update",
+                          choices=("exact", "iterative"))
+    h_min: float = param(0.0, "floor on the smoothing length", unit="length", min=0.0)
+    leaf_size: int = param(8, "particles per tree leaf", min=1)
+
+
+@dataclass(frozen=True)
+class UnitsParams:
+    mass: str | float = param("none", "mass unit: a name ('g', 'kg', 'mearth', 'mjup', 'msun'), "
+                              "grams as a number, or 'none' (dimensionless)")
+    length: str | float = param("none", "length unit: a name ('cm', 'm', 'km', 'rsun', 'au', "
+                                "'pc'), centimetres as a number, or 'none' (dimensionless); "
+                                "the time unit follows from G = 1")
+
+
+@dataclass(frozen=True)
+class EosParams:
+    kind: str = param("ideal", "equation of state",
+                      choices=("ideal", "isothermal", "polytropic", "barotropic", "h2_he"))
+    gamma: float = param(5.0 / 3.0, "ratio of specific heats (ideal, polytropic)", min=1.0)
+    cs: float = param(1.0, "sound speed (isothermal), isothermal sound speed c0 below rho_1 "
+                      "(barotropic)", unit="velocity", min=0.0, min_exclusive=True)
+    K: float = param(1.0, "polytropic constant of P = K rho^gamma", min=0.0, min_exclusive=True)
+    rho_1: float = param(1.0, "barotropic: density where gamma 1 -> 7/5 (Bate 1998: "
+                         "1e-13 g/cm^3; the default makes it the density unit)", unit="density",
+                         min=0.0, min_exclusive=True)
+    rho_2: float = param(5.7e5, "barotropic: density where gamma 7/5 -> 1.1 (Bate 1998 ratio "
+                         "rho_2 / rho_1 = 5.7e5)", unit="density", min=0.0, min_exclusive=True)
+    rho_3: float = param(1e10, "barotropic: density where gamma 1.1 -> 5/3 (Bate 1998 ratio "
+                         "rho_3 / rho_1 = 1e10)", unit="density", min=0.0, min_exclusive=True)
+    X: float = param(0.7, "h2_he: hydrogen mass fraction", min=0.0, max=1.0)
+    Y: float = param(0.28, "h2_he: helium mass fraction (metals, 1 - X - Y, carry mass only)",
+                     min=0.0, max=1.0)
+    T_diss: float = param(2000.0, "h2_he: H2 dissociation crossover temperature, where "
+                          "4.48 eV per molecule is absorbed", unit="K", min=0.0,
+                          min_exclusive=True)
+
+
+@dataclass(frozen=True)
+class ViscosityParams:
+    kind: str = param("monaghan_gingold", "artificial viscosity", choices=("monaghan_gingold",))
+    alpha: float = param(1.0, "linear viscosity coefficient", min=0.0)
+    beta: float = param(2.0, "quadratic viscosity coefficient", min=0.0)
+    eta2: float = param(0.01, "eta^2 / h_ij^2 in mu_ij", min=0.0, min_exclusive=True)
+    balsara: bool = param(False, "Balsara shear switch")
+    reconstruct: bool = param(False, "v_ij in mu_ij from the velocities linearly reconstructed "
+                              "to the pair midpoint, van Leer limited (Frontiere et al. 2017, "
+                              "Rosswog 2020): no viscosity in a smooth (linear) compression")
+
+
+@dataclass(frozen=True)
+class ConductivityParams:
+    kind: str = param("price", "artificial conductivity (thermal diffusion of u)",
+                      choices=("price",))
+    alpha_u: float = param(1.0, "coefficient alpha_u of the conductivity term", min=0.0)
+
+
+@dataclass(frozen=True)
+class IntegratorParams:
+    kind: str = param("leapfrog", "time integrator: kick-drift-kick leapfrog, or embedded "
+                      "improved Euler (Heun) with error control", choices=("leapfrog", "heun"))
+    courant: float = param(0.3, "Courant factor on h / (c + 1.2 (alpha c + beta mu_max))",
+                           min=0.0, max=1.0, min_exclusive=True)
+    force_factor: float = param(0.3, "factor of the force criterion sqrt(h / |a|)", min=0.0,
+                                min_exclusive=True)
+    energy_factor: float = param(0.3, "factor of the cooling criterion u / |du/dt| (du < 0)",
+                                 min=0.0, min_exclusive=True)
+    tolerance: float = param(1e-3, "Heun: error tolerance per step (|dx|/h, |dv| dt/h, |du|/u)",
+                             min=0.0, min_exclusive=True)
+    dt_max: float = param(0.0, "largest time step (0: no limit)", unit="time", min=0.0)
+    block_levels: int = param(0, "leapfrog with block time steps: each particle steps at "
+                              "dt_max / 2^k with up to this many levels k below the longest "
+                              "(0: one global step)", min=0, max=30)
+    block_ratio: int = param(4, "block time steps: neighbours' steps differ by at most this "
+                             "factor (Saitoh-Makino limiter; 2 costs more and conserves "
+                             "energy better in shocks)", choices=(2, 4, 8))
+    dt_min: float = param(1e-12, "time-step floor: the run stops with a diagnosis below it",
+                          unit="time", min=0.0)
+
+
+@dataclass(frozen=True)
+class GravityParams:
+    G: float = param(1.0, "gravitational constant in code units", min=0.0, min_exclusive=True)
+    method: str = param("tree", "Barnes-Hut tree, or direct summation (reference, small N)",
+                        choices=("tree", "direct"))
+    softening: str = param("kernel", "kernel: M4 particle-sphere (h_ij); plummer: epsilon; "
+                           "none: point masses", choices=("kernel", "plummer", "none"))
+    epsilon: float = param(0.01, "Plummer softening length", unit="length", min=0.0,
+                           min_exclusive=True)
+    h_grav: str = param("hydro", "gravitational h: the hydro h (floored by h_floor), or the "
+                        "constant h_const", choices=("hydro", "constant"))
+    h_const: float = param(0.05, "constant gravitational h (h_grav = 'constant')", unit="length",
+                           min=0.0, min_exclusive=True)
+    h_floor: float = param(0.0, "floor on the gravitational h", unit="length", min=0.0)
+    n_neigh: int = param(50, "neighbour number of the k-th-neighbour h when there is no [hydro]",
+                         min=1)
+    theta: float = param(0.5, "opening angle of the geometric criterion (size / d < theta)",
+                         min=0.0, max=2.0, min_exclusive=True)
+    criterion: str = param("geometric", "node opening: geometric, or relative (GADGET: "
+                           "G M l^2 / d^4 < alpha |a_old|)", choices=("geometric", "relative"))
+    alpha: float = param(0.0025, "tolerance of the relative criterion", min=0.0,
+                         min_exclusive=True)
+    quadrupole: bool = param(True, "add node quadrupoles to the monopoles")
+
+
+@dataclass(frozen=True)
+class CheckpointParams:
+    every_steps: int = param(0, "write a checkpoint every this many steps (0: off)", min=0)
+    every_minutes: float = param(0.0, "write a checkpoint every this many minutes of wall "
+                                 "clock (0: off)", unit="minutes", min=0.0)
+    keep: int = param(2, "how many of the newest checkpoints to keep", min=1)
+
+
+#: scene tables that map directly onto one parameter dataclass
+TABLES: dict[str, type] = {
+    "run": RunParams,
+    "units": UnitsParams,
+    "domain": DomainParams,
+    "hydro": HydroParams,
+    "eos": EosParams,
+    "viscosity": ViscosityParams,
+    "conductivity": ConductivityParams,
+    "integrator": IntegratorParams,
+    "gravity": GravityParams,
+    "checkpoint": CheckpointParams,
+}
+BUILTIN_TABLES = tuple(TABLES)
+ALL_TABLES = BUILTIN_TABLES + ("initial",)
