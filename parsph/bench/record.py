@@ -1,0 +1,33 @@
+"""What every ``parsph bench`` result shares: the JSON file it is written to and
+the energy error measured across the timed work."""
+from __future__ import annotations
+
+import json
+from typing import Any, Callable
+
+from parsph import measure
+
+
+def write_json(path: str | None, result: dict) -> None:
+    """``result`` as indented JSON at ``path`` (nothing when no path is given)."""
+    if path:
+        with open(path, "w") as f:
+            json.dump(result, f, indent=2)
+
+
+def energy_error(e0: dict, e1: dict, gravity: bool) -> float:
+    """|E_1 - E_0| / |E_0| of the total energy (the time-integrated potential with
+    gravity, as the run diagnostics use; kinetic + thermal otherwise)."""
+    key = "E_tot_int" if gravity else "E_tot"
+    return abs(e1[key] - e0[key]) / max(abs(e0[key]), 1e-300)
+
+
+def timed_energy(sim, work: Callable[[], Any]) -> tuple[float, float]:
+    """(wall seconds of ``work()`` with the ranks lined up at both ends, the relative
+    change of the total energy of ``sim`` across it)."""
+    from parsph.io.diagnostics import conserved
+
+    e0 = conserved(sim.view)
+    _, wall = measure.timed(work, sim.domain.barrier)
+    e1 = conserved(sim.view)
+    return wall, energy_error(e0, e1, sim.scene.gravity is not None)

@@ -1,0 +1,108 @@
+"""``parsph bench CASE``: particle updates per second of one standard case on the
+ranks of this job, with the phase times, the bytes each rank exchanged and the
+energy error over the timed steps."""
+from __future__ import annotations
+
+import platform
+import tempfile
+
+import numpy as np
+
+from parsph import measure
+from parsph.analysis.errors import force_error
+from parsph.bench.record import timed_energy, write_json
+from parsph.bench.snapshot import snapshot_bench
+
+CASES = {
+    "hydro_box": ("box", []),
+    "sedov": ("sedov", []),
+    "evrard": ("evrard", ["run.t_end=1e9"]),
+    "plummer": ("plummer", []),
+}
+#: lattice points per axis (hydro_box, sedov) or particles (evrard, plummer) when --n is not given
+DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000, "plummer": 100000}
+#: cases whose --n counts lattice points per axis
+LATTICE = ("hydro_box", "sedov")
+
+
+def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
+              sets: list[str] | None = None) -> dict:
+    """Time ``steps`` steps of ``case`` after one untimed warm-up step; print the
+    report on the root and write it to ``json_path``."""
+    from parsph.errors import SceneError
+    from parsph.prepare import simulation
+    from parsph.scene import load_scene
+
+    if case == "snapshot":
+        return snapshot_bench(n or 100, comm, json_path)
+    if case not in CASES:
+        raise SceneError(f"unknown bench case '{case}': one of {', '.join(CASES)}, snapshot")
+    name, case_sets = CASES[case]
+    n = n or DEFAULT_N[case]
+    sets = case_sets + [f"initial.n={n}", "run.snapshots=false", "run.t_end=1e9",
+                        f"run.max_steps={steps + 1}"] + (sets or [])
+    scene = load_scene(name, sets)
+    with tempfile.TemporaryDirectory() as tmp:
+        sim = simulation(scene, comm=comm, out_dir=tmp, quiet=True)
+        # the first step compiles whatever the first evaluation did not
+        compile_s = measure.warm(lambda: (sim.initialise(), sim.step()))
+        # zeroed in place: the engine's parts hold this Timers object, not the attribute
+        sim.timers.total = dict.fromkeys(sim.timers.total, 0.0)
+        dom = sim.domain
+        sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
+        gath0 = dom.bytes_gathered
+        wall, energy = timed_energy(sim, lambda: [sim.step() for _ in range(steps)])
+        sim.output.close()
+    nranks = dom.size
+    n_total = dom.n_total()
+    rate = n_total * steps / wall
+    per_rank = np.array(dom.allgather([(dom.bytes_sent - sent0) / steps,
+                                       (dom.bytes_received - recv0) / steps,
+                                       dom.exchange_totals.get("ghosts", 0) / steps,
+                                       dom.exchange_totals.get("imported nodes", 0) / steps,
+                                       int(sim.store["cost"].sum()),
+                                       (dom.bytes_gathered - gath0) / steps]))
+    result = {
+        "case": case, "particles": n_total, "ranks": nranks, "steps": steps,
+        "n_neigh": scene.n_neigh, "seconds_per_step": wall / steps,
+        "updates_per_second": rate, "updates_per_second_per_rank": rate / nranks,
+        "first_step_seconds_incl_compile": compile_s,
+        "phases_seconds_per_step": {k: v / steps for k, v in sim.timers.total.items() if v > 0},
+        "machine": platform.processor() or platform.machine(),
+        "bytes_sent_per_rank_per_step": per_rank[:, 0].tolist(),
+        "bytes_received_per_rank_per_step": per_rank[:, 1].tolist(),
+        "bytes_gathered_per_rank_per_step": per_rank[:, 5].tolist(),
+        "ghosts_per_rank": per_rank[:, 2].tolist(),
+        "imported_nodes_per_rank": per_rank[:, 3].tolist(),
+        "cost_imbalance": float(per_rank[:, 4].max() / per_rank[:, 4].mean()),
+        "energy_error": energy,
+    }
+    if scene.gravity is not None:
+        result["theta"] = scene.gravity.theta
+        result["rms_force_error"] = force_error(sim)
+    if sim.domain.is_root:
+        _print_report(result, per_rank, wall)
+        write_json(json_path, result)
+    return result
+
+
+def _print_report(result: dict, per_rank: np.ndarray, wall: float) -> None:
+    """The lines ``parsph bench CASE`` prints (per_rank: the columns gathered from
+    every rank, as in :func:`run_bench`)."""
+    steps, rate, nranks = result["steps"], result["updates_per_second"], result["ranks"]
+    print(f"bench {result['case']}: {result['particles']} particles, {nranks} rank(s), "
+          f"N_N = {result['n_neigh']}, {steps} steps")
+    print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
+          f"first step incl. compile {result['first_step_seconds_incl_compile']:.1f} s")
+    print(f"  energy error over the timed steps {result['energy_error']:.2e} "
+          f"(|Delta E| / |E|)")
+    if "rms_force_error" in result:
+        print(f"  rms force error {result['rms_force_error']:.2e} at theta = "
+              f"{result['theta']} (1000 particles against direct summation)")
+    for k, v in sorted(result["phases_seconds_per_step"].items(), key=lambda kv: -kv[1]):
+        print(f"  {k:<12}{v * 1e3:9.2f} ms/step")
+    if nranks > 1:
+        print(f"  per rank and step: sent {per_rank[:, 0].mean() / 1e6:.3f} MB (max "
+              f"{per_rank[:, 0].max() / 1e6:.3f}), {per_rank[:, 2].mean():.0f} ghosts, "
+              f"{per_rank[:, 3].mean():.0f} imported nodes; cost imbalance "
+              f"{result['cost_imbalance']:.3f}")
