@@ -51,10 +51,10 @@ def _parallel_kernels() -> None:
 
     from parsph.parallel.essential import export_walk
     from parsph.parallel.halo import _group_max, mark_within
-    from parsph.physics.gravity import node_moments
+    from parsph.physics.gravity_laws import node_moments
     from parsph.tree import build_tree, morton_keys, sort_order
+    from parsph.tree.groups import groups_of_range
     from parsph.tree.octree import node_hboxes, node_hmax
-    from parsph.tree.search import groups_of_range
 
     pos = np.random.default_rng(0).uniform(size=(64, 3))
     keys = morton_keys(pos, np.zeros(3), 1.0)

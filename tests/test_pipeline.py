@@ -13,7 +13,7 @@ from parsph.particles import ParticleStore
 from parsph.physics import density, eos, hydro, smoothing, viscosity
 from parsph.scene import load_scene
 from parsph.timers import Timers
-from parsph.tree import search
+from parsph.tree import neighbour_lists
 
 SMALL_SOD = ["initial.n_left=64"]
 SMALL_PLUMMER = ["initial.n=200"]
@@ -51,7 +51,7 @@ class KernelCalled(Exception):
 #: every kernel the hydro effects (density, eos, pressure force, Balsara) call, with a
 #: scene that calls it: the control that forbidding it is noticed at all
 HYDRO_KERNELS = {
-    (search, "group_neighbour_lists"): ("sod", SMALL_SOD),
+    (neighbour_lists, "group_neighbour_lists"): ("sod", SMALL_SOD),
     (density, "density_sum"): ("sod", SMALL_SOD),
     (eos, "pressure_ideal"): ("sod", SMALL_SOD),
     (eos, "pressure_isothermal"): ("sod", SMALL_SOD + ISOTHERMAL),

@@ -8,7 +8,7 @@ import numpy as np
 
 from parsph.integrate.block import TICKS
 from parsph.particles import ParticleStore
-from parsph.tree.search import GROUP_SIZE, list_minimum, walk_groups
+from parsph.tree.groups import GROUP_SIZE, list_minimum, walk_groups
 
 
 class NeighbourMinima:

@@ -12,7 +12,7 @@ from parsph.particles import ParticleStore
 from parsph.timers import Timers
 from parsph.tree import morton_keys, sort_order
 from parsph.tree.octree import build_forest
-from parsph.tree.search import GROUP_SIZE
+from parsph.tree.groups import GROUP_SIZE
 
 
 class Ordering:

@@ -5,11 +5,11 @@
    largest gravitational h, mass, centre of mass, quadrupole, size.
 2. The top-leaf records are allgathered (rank order is key order), and every
    rank fills the spanning top nodes from them with the serial formulas
-   (:func:`parsph.physics.gravity.combine_top`): the same bits everywhere.
+   (:func:`parsph.physics.gravity_laws.combine_top`): the same bits everywhere.
 3. Each rank sends every other the *pruned* subtrees its walks may open: the
    sender walks its own subtrees against each top leaf of the receiver and
-   descends a node unless :func:`parsph.physics.gravity.accepts` holds for
-   that whole top leaf (box, largest h, smallest |a_old|). Acceptance is
+   descends a node unless :func:`parsph.physics.gravity_sums.accepts` holds
+   for that whole top leaf (box, largest h, smallest |a_old|). Acceptance is
    monotone, so a node accepted for a top leaf is accepted for every walk
    group inside it: the receiver never needs what is not sent. Opened leaves
    come with their particles (position, mass, gravitational h).
@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from parsph.physics.gravity import accepts, combine_top, node_moments
+from parsph.physics.gravity_laws import combine_top, node_moments
+from parsph.physics.gravity_sums import accepts
 from parsph.tree.octree import node_hboxes, node_hmax
-from parsph.tree.search import GROUP_SIZE, walk_groups
+from parsph.tree.groups import GROUP_SIZE, walk_groups
 
 #: per node sent: M, com (3), Q (6), hbox_lo (3), hbox_hi (3), size
 NODE_REC = 17

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from parsph.tree.octree import _gap_periodic, box_dist2, node_hmax
-from parsph.tree.search import groups_of_range
+from parsph.tree.groups import groups_of_range
 
 #: particles per receiving box
 HALO_GROUP = 256

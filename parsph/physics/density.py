@@ -169,8 +169,8 @@ class SPHDensity(Effect):
         return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
-        from parsph.tree.search import (compact_lists, group_neighbour_lists,
-                                        group_neighbour_lists_threaded)
+        from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,
+                                                 group_neighbour_lists_threaded)
 
         s, tree = ctx.store, ctx.tree
         h = s["h"]

@@ -1,16 +1,23 @@
-"""Tree walks for SPH: exact k-th-neighbour distances, radius counts and
-symmetric neighbour lists.
+"""Exact k-th-neighbour distances (the smoothing-length searches) and radius
+counts: a max-heap search per particle, a search from a radius guess, and one
+candidate gather per walk group with a quickselect (serial and threaded).
 
-Every walk visits particles in key order (see ``octree``), so the neighbour
-lists, and every sum taken along them, come out in the canonical order.
+Every walk visits particles in key order (see ``octree``). The walk groups
+live in :mod:`parsph.tree.groups` and the neighbour lists in
+:mod:`parsph.tree.neighbour_lists`; their names are re-exported here for
+callers that import them from this module.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.octree import box_box_dist2, box_dist2, min_image, pair_dist2
-
+from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
+                                gather_candidates, groups_of_range)
+from parsph.tree.groups import list_minimum, walk_groups  # noqa: F401  (re-exported)
+from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,  # noqa: F401
+                                         group_neighbour_lists_threaded)
+from parsph.tree.octree import box_dist2, pair_dist2
 
 @njit(cache=True, inline="always")
 def _sift_down(heap, k, p=0):
@@ -159,41 +166,6 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
     return retries
 
 
-# ---- group walks: one tree walk per leaf, shared by the leaf's particles ----
-
-#: particles per walk group, of the neighbour walks and of the gravity walks alike
-GROUP_SIZE = 64
-
-
-@njit(cache=True)
-def groups_of_range(leaf, start, end, nxt, lo, hi, group_size):
-    """The highest nodes with at most ``group_size`` particles (or leaves) that
-    overlap the particle range [lo, hi), in key order: the groups that share
-    one candidate gather."""
-    out = np.empty(leaf.size, np.int64)
-    m = 0
-    node = 0
-    while node < leaf.size:
-        if end[node] <= lo or start[node] >= hi:
-            node = nxt[node]
-        elif leaf[node] or end[node] - start[node] <= group_size:
-            out[m] = node
-            m += 1
-            node = nxt[node]
-        else:
-            node += 1
-    return out[:m]
-
-
-def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
-    """Particle ranges (rows first, last) that share one gravity walk: the highest
-    nodes with at most ``group_size`` particles (or leaves), in key order. The
-    domain decomposition never cuts such a node, so the groups, and the sums
-    of every particle, do not depend on the number of ranks."""
-    g = groups_of_range(leaf, start, end, nxt, lo, hi, group_size)
-    return np.column_stack([np.maximum(start[g], lo), np.minimum(end[g], hi)])
-
-
 @njit(cache=True)
 def select_kth(buf, m, k):
     """The k-th smallest (0-based) of buf[:m], by in-place quickselect (buf is scratch)."""
@@ -222,185 +194,6 @@ def select_kth(buf, m, k):
         else:
             return buf[k]
     return buf[k]
-
-
-@njit(cache=True, inline="always")
-def _gather(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, period, cand):
-    """Indices of the particles of every leaf whose box comes within
-    rfix + coef (hg + hmax[node]) of the group's box, in key order.
-    Returns the count, or -1 if ``cand`` is too small."""
-    nn = start.size
-    m = 0
-    node = 0
-    while node < nn:
-        reach = rfix + coef * (hg + hmax[node])
-        if box_box_dist2(box_lo, box_hi, group, node, period) >= reach * reach:
-            node = nxt[node]
-        elif leaf[node]:
-            for j in range(start[node], end[node]):
-                if m == cand.size:
-                    return -1
-                cand[m] = j
-                m += 1
-            node = nxt[node]
-        else:
-            node += 1
-    return m
-
-
-@njit(cache=True, inline="always")
-def _copy_coordinates(pos, cand, nc, cpos):
-    """cpos[k, c] = pos[cand[c], k]: the group's candidates as contiguous rows, so that
-    the distance loop below runs on unit-stride arrays."""
-    for c in range(nc):
-        j = cand[c]
-        cpos[0, c] = pos[j, 0]
-        cpos[1, c] = pos[j, 1]
-        cpos[2, c] = pos[j, 2]
-
-
-@njit(cache=True, inline="always")
-def _distances2(pos, i, cpos, nc, period, d2):
-    """d2[c] = squared minimum-image distance from particle i to candidate c, with the
-    same operations as ``pair_dist2`` (so the same bits), branch-free enough for SIMD."""
-    x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
-    p0, p1, p2 = period[0], period[1], period[2]
-    for c in range(nc):
-        dx = min_image(x0 - cpos[0, c], p0)
-        dy = min_image(x1 - cpos[1, c], p1)
-        dz = min_image(x2 - cpos[2, c], p2)
-        d2[c] = dx * dx + dy * dy + dz * dz
-
-
-@njit(cache=True, inline="always")
-def _any_active(active, a, b):
-    for i in range(a, b):
-        if active[i]:
-            return True
-    return False
-
-
-@njit(cache=True)
-def compact_lists(off, idx, rows):
-    """The CSR lists of ``rows`` alone (rows index ``off``), in that order."""
-    out_off = np.empty(rows.size + 1, np.int64)
-    m = 0
-    for t in range(rows.size):
-        out_off[t] = m
-        m += off[rows[t] + 1] - off[rows[t]]
-    out_off[rows.size] = m
-    out_idx = np.empty(m, np.int64)
-    for t in range(rows.size):
-        a = off[rows[t]]
-        n = off[rows[t] + 1] - a
-        out_idx[out_off[t]:out_off[t] + n] = idx[a:a + n]
-    return out_off, out_idx
-
-
-@njit(cache=True)
-def list_minimum(off, idx, values):
-    """out[t] = the smallest values[j] over the list off[t]:off[t + 1] of target t."""
-    out = np.empty(off.size - 1, values.dtype)
-    for t in range(off.size - 1):
-        m = 4611686018427387904  # 2^62 for an empty list (lists hold the target itself)
-        for n in range(off[t], off[t + 1]):
-            m = min(m, values[idx[n]])
-        out[t] = m
-    return out
-
-
-@njit(cache=True)
-def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
-                          period, off, idx, cand, active):
-    """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2,
-    for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
-    candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
-    ``cand`` is full (the caller grows that buffer and calls again). active: None, or a
-    flag per target: groups without a flagged target get empty lists (block time steps)."""
-    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
-    m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
-                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active)
-    if m >= 0:
-        off[hi - lo] = m
-    return m
-
-
-@njit(cache=True, parallel=True)
-def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, nxt, leaf, box_lo,
-                                   box_hi, hmax, period, off, idx, cand, active):
-    """:func:`group_neighbour_lists` with the groups cut into ``chunks`` runs that
-    numba threads serve at once, each into its own share of ``idx`` (in proportion
-    to its particles); the shares are then closed up in order, so the lists are
-    those of the serial call. Same returns (-1 also when one share is full)."""
-    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
-    ng = groups.size
-    n = max(hi - lo, 1)
-    first = np.empty(chunks + 1, np.int64)  # first target particle of each chunk
-    for c in range(chunks):
-        g0 = c * ng // chunks
-        first[c] = max(start[groups[g0]], lo) - lo if g0 < ng else hi - lo
-    first[chunks] = hi - lo
-    share = np.empty(chunks + 1, np.int64)
-    for c in range(chunks + 1):
-        share[c] = idx.size * first[c] // n
-    stop = np.empty(chunks, np.int64)
-    for c in prange(chunks):
-        stop[c] = _lists_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, h, lo,
-                                   hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
-                                   period, off, idx, share[c], share[c + 1], np.empty_like(cand),
-                                   active)
-    for c in range(chunks):
-        if stop[c] < 0:
-            return stop[c]
-    m = 0
-    for c in range(chunks):  # close up: shares only move towards the front
-        shift = share[c] - m
-        for k in range(share[c], stop[c]):
-            idx[k - shift] = idx[k]
-        for i in range(first[c], first[c + 1]):
-            off[i] -= shift
-        m += stop[c] - share[c]
-    off[hi - lo] = m
-    return m
-
-
-@njit(cache=True)
-def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf, box_lo, box_hi,
-                     hmax, period, off, idx, m, cap, cand, active):
-    """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
-    where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
-    cpos = np.empty((3, cand.size))
-    ch = np.empty(cand.size)
-    d2 = np.empty(cand.size)
-    for g in range(g0, g1):
-        gnode = groups[g]
-        a = max(start[gnode], lo)
-        b = min(end[gnode], hi)
-        if active is not None and not _any_active(active, a - lo, b - lo):
-            for i in range(a, b):
-                off[i - lo] = m
-            continue
-        nc = _gather(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf, box_lo, box_hi,
-                     period, cand)
-        if nc < 0:
-            return -2
-        _copy_coordinates(pos, cand, nc, cpos)
-        for c in range(nc):
-            ch[c] = h[cand[c]]
-        for i in range(a, b):
-            off[i - lo] = m
-            if active is not None and not active[i - lo]:
-                continue
-            hi_ = h[i]
-            _distances2(pos, i, cpos, nc, period, d2)
-            if m + nc > cap:
-                return -1
-            for c in range(nc):
-                # branch-free compaction: a mispredicted branch per candidate costs more
-                rr = half * (hi_ + ch[c])
-                idx[m] = cand[c]
-                m += 1 if d2[c] < rr * rr else 0
-    return m
 
 
 @njit(cache=True)
@@ -451,7 +244,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
-        if active is not None and not _any_active(active, a - lo, b - lo):
+        if active is not None and not any_active(active, a - lo, b - lo):
             continue
         if kk <= 0:
             for i in range(a, b):
@@ -461,16 +254,16 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
         for i in range(a, b):
             if active is None or active[i - lo]:
                 rg = max(rg, guess[i - lo])
-        nc = _gather(gnode, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf, box_lo, box_hi,
-                     period, cand)
+        nc = gather_candidates(gnode, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf, box_lo,
+                               box_hi, period, cand)
         if nc < 0:
             return -2
-        _copy_coordinates(pos, cand, nc, cpos)
+        copy_coordinates(pos, cand, nc, cpos)
         for i in range(a, b):
             if active is not None and not active[i - lo]:
                 continue
             r2 = guess[i - lo] * guess[i - lo]
-            _distances2(pos, i, cpos, nc, period, d2)
+            candidate_distances2(pos, i, cpos, nc, period, d2)
             m = 0
             for c in range(nc):
                 buf[m] = d2[c]

@@ -1,0 +1,223 @@
+"""Self-gravity force laws: the softened pull of one particle on another and
+the multipole field of a tree node, with the node moments it uses.
+
+Softening of the pull of j on i (G = 1 below; ``q = r / h``):
+
+* ``none``     point masses: phi = -m / r
+* ``plummer``  phi = -m / sqrt(r^2 + eps^2)
+* ``kernel``   particle-sphere (thesis): j is an M4 mass distribution of width
+  h; i feels the kernel mass enclosed within r_ij, so the force is exactly
+  Newtonian beyond 2h and finite at r = 0. With h = h_ij = (h_i + h_j) / 2 the
+  pair force is antisymmetric. The closed forms (Price & Monaghan 2007):
+
+      phi(r) = phi~(q) / h,  dphi/dr = phi~'(q) / h^2
+      0 <= q < 1:  phi~ = 2/3 q^2 - 3/10 q^4 + 1/10 q^5 - 7/5
+                   phi~'= 4/3 q - 6/5 q^3 + 1/2 q^4
+      1 <= q < 2:  phi~ = 4/3 q^2 - q^3 + 3/10 q^4 - 1/30 q^5 - 8/5 + 1/(15 q)
+                   phi~'= 8/3 q - 3 q^2 + 6/5 q^3 - 1/6 q^4 - 1/(15 q^2)
+      q >= 2:      phi~ = -1/q,  phi~' = 1/q^2
+
+Tree nodes carry mass, centre of mass, the traceless quadrupole
+Q_ab = sum m (3 d_a d_b - d^2 delta_ab) and their size (largest box side),
+combined bottom-up in a fixed order (:func:`node_moments`, and
+:func:`combine_top` for the distributed top tree).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+NONE, PLUMMER, KERNEL = 0, 1, 2
+SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
+    """(dphi/dr / r, phi) of a unit mass at distance r (h: the pair's h_ij)."""
+    if soft == KERNEL:
+        return _kernel_law(r * r, h)
+    if soft == PLUMMER:
+        s2 = r * r + eps * eps
+        sinv = 1.0 / math.sqrt(s2)
+        return sinv * sinv * sinv, -sinv
+    rinv = 1.0 / r
+    return rinv * rinv * rinv, -rinv
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _kernel_law(r2: float, h: float) -> tuple[float, float]:
+    """(dphi/dr / r, phi) of a unit M4 mass of width h at squared distance r2 (the
+    closed forms above). Both pieces inside the kernel and the Newtonian law are
+    evaluated and one is selected, without branches, so that a loop over pairs
+    runs in vector lanes; at r = 0 the unused pieces divide by zero (harmless
+    under numpy's error model, which every caller uses)."""
+    r = math.sqrt(r2)
+    rinv = 1.0 / r
+    hinv = 1.0 / h
+    q = r * hinv
+    h3inv = hinv * hinv * hinv
+    q2 = q * q
+    q3 = q2 * q
+    qinv = 1.0 / q
+    fr_in = (4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) * h3inv
+    ph_in = (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv
+    fr_out = (8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv
+    ph_out = (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv
+    newton = r2 >= 4.0 * h * h or q >= 2.0
+    fr = rinv * rinv * rinv if newton else (fr_in if q < 1.0 else fr_out)
+    ph = -rinv if newton else (ph_in if q < 1.0 else ph_out)
+    return fr, ph
+
+
+@njit(cache=True, inline="always")
+def kernel_pair_field(dx, dy, dz, hi, hj, mj, G):
+    """The kernel-softened pull of j on i at offset (dx, dy, dz) and the potential
+    (:func:`_kernel_law` with h_ij = (h_i + h_j) / 2)."""
+    fr, ph = _kernel_law(dx * dx + dy * dy + dz * dz, 0.5 * (hi + hj))
+    gm = G * mj
+    return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
+
+
+@njit(cache=True, inline="always")
+def pair_field(dx, dy, dz, hi, hj, mj, soft, eps, G):
+    """Acceleration on i and potential at i from particle j at offset (dx, dy, dz):
+    the law of :func:`softened`."""
+    if soft == KERNEL:
+        return kernel_pair_field(dx, dy, dz, hi, hj, mj, G)
+    r2 = dx * dx + dy * dy + dz * dz
+    if soft == NONE and r2 == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    fr, ph = softened(math.sqrt(r2), 0.5 * (hi + hj), soft, eps)
+    gm = G * mj
+    return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * ph
+
+
+@njit(cache=True)
+def node_moments(start, end, nxt, leaf, box_lo, box_hi, pos, mass):
+    """Mass, centre of mass, traceless quadrupole (xx, yy, zz, xy, xz, yz) and
+    size (largest box side) of every node, bottom-up in a fixed order."""
+    nn = start.size
+    M = np.zeros(nn)
+    com = np.zeros((nn, 3))
+    Q = np.zeros((nn, 6))
+    size = np.empty(nn)
+    for i in range(nn - 1, -1, -1):
+        size[i] = _node_size(box_lo, box_hi, i)
+        if not leaf[i]:
+            combine_children(i, nxt, M, com, Q)
+            continue
+        m = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        for j in range(start[i], end[i]):
+            m += mass[j]
+            cx += mass[j] * pos[j, 0]
+            cy += mass[j] * pos[j, 1]
+            cz += mass[j] * pos[j, 2]
+        M[i] = m
+        if m > 0.0:
+            com[i, 0], com[i, 1], com[i, 2] = cx / m, cy / m, cz / m
+        for j in range(start[i], end[i]):
+            _add_quad(Q, i, mass[j], pos[j, 0] - com[i, 0], pos[j, 1] - com[i, 1],
+                      pos[j, 2] - com[i, 2])
+    return M, com, Q, size
+
+
+@njit(cache=True, inline="always")
+def _node_size(box_lo, box_hi, i):
+    return max(box_hi[i, 0] - box_lo[i, 0], box_hi[i, 1] - box_lo[i, 1],
+               box_hi[i, 2] - box_lo[i, 2])
+
+
+@njit(cache=True, inline="always")
+def combine_children(i, nxt, M, com, Q):
+    """Moments of internal node i from its children's, in child order: the one
+    formula for nodes of a rank's own subtrees and of the top tree, so both
+    carry the serial tree's bits."""
+    m = 0.0
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    c = i + 1
+    while c < nxt[i]:
+        m += M[c]
+        cx += M[c] * com[c, 0]
+        cy += M[c] * com[c, 1]
+        cz += M[c] * com[c, 2]
+        c = nxt[c]
+    M[i] = m
+    if m > 0.0:
+        com[i, 0], com[i, 1], com[i, 2] = cx / m, cy / m, cz / m
+    c = i + 1
+    while c < nxt[i]:
+        for k in range(6):
+            Q[i, k] += Q[c, k]
+        _add_quad(Q, i, M[c], com[c, 0] - com[i, 0], com[c, 1] - com[i, 1],
+                  com[c, 2] - com[i, 2])
+        c = nxt[c]
+
+
+@njit(cache=True)
+def combine_top(nxt, given, M, com, Q, size, box_lo, box_hi, hbox_lo, hbox_hi, hgmax):
+    """Fill every node not marked ``given`` from its children, bottom-up (the
+    top tree over allgathered top-leaf records)."""
+    for i in range(nxt.size - 1, -1, -1):
+        if given[i]:
+            continue
+        for k in range(3):
+            box_lo[i, k] = np.inf
+            box_hi[i, k] = -np.inf
+            hbox_lo[i, k] = np.inf
+            hbox_hi[i, k] = -np.inf
+        hgmax[i] = 0.0
+        c = i + 1
+        while c < nxt[i]:
+            for k in range(3):
+                box_lo[i, k] = min(box_lo[i, k], box_lo[c, k])
+                box_hi[i, k] = max(box_hi[i, k], box_hi[c, k])
+                hbox_lo[i, k] = min(hbox_lo[i, k], hbox_lo[c, k])
+                hbox_hi[i, k] = max(hbox_hi[i, k], hbox_hi[c, k])
+            hgmax[i] = max(hgmax[i], hgmax[c])
+            c = nxt[c]
+        size[i] = _node_size(box_lo, box_hi, i)
+        combine_children(i, nxt, M, com, Q)
+
+
+@njit(cache=True, inline="always")
+def _add_quad(Q, i, m, dx, dy, dz):
+    d2 = dx * dx + dy * dy + dz * dz
+    Q[i, 0] += m * (3.0 * dx * dx - d2)
+    Q[i, 1] += m * (3.0 * dy * dy - d2)
+    Q[i, 2] += m * (3.0 * dz * dz - d2)
+    Q[i, 3] += m * 3.0 * dx * dy
+    Q[i, 4] += m * 3.0 * dx * dz
+    Q[i, 5] += m * 3.0 * dy * dz
+
+
+@njit(cache=True, inline="always")
+def multipole_field(dx, dy, dz, m, q0, q1, q2, q3, q4, q5, quadrupole, G):
+    """Acceleration and potential at offset (dx, dy, dz) from a node's centre of mass,
+    for its mass m and quadrupole (q0..q5 = Q_xx, Q_yy, Q_zz, Q_xy, Q_xz, Q_yz)."""
+    r2 = dx * dx + dy * dy + dz * dz
+    rinv = 1.0 / math.sqrt(r2)
+    rinv2 = rinv * rinv
+    gm3 = G * m * rinv * rinv2
+    ax = -gm3 * dx
+    ay = -gm3 * dy
+    az = -gm3 * dz
+    ph = -G * m * rinv
+    if quadrupole:
+        qx = q0 * dx + q3 * dy + q4 * dz
+        qy = q3 * dx + q1 * dy + q5 * dz
+        qz = q4 * dx + q5 * dy + q2 * dz
+        dqd = dx * qx + dy * qy + dz * qz
+        r5 = rinv2 * rinv2 * rinv
+        c7 = 2.5 * dqd * r5 * rinv2
+        ax += G * (qx * r5 - c7 * dx)
+        ay += G * (qy * r5 - c7 * dy)
+        az += G * (qz * r5 - c7 * dz)
+        ph -= 0.5 * G * dqd * r5
+    return ax, ay, az, ph

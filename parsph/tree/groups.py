@@ -1,0 +1,115 @@
+"""Walk groups: the tree nodes whose particles share one walk (of the neighbour
+searches and of gravity alike), what a group's walk shares (one gather of
+candidates, their coordinates and distances), and reductions over the lists.
+
+A group is a highest node with at most ``GROUP_SIZE`` particles (or a leaf);
+the domain decomposition never cuts one, so the groups do not depend on the
+number of ranks.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from parsph.tree.octree import box_box_dist2, min_image
+
+#: particles per walk group, of the neighbour walks and of the gravity walks alike
+GROUP_SIZE = 64
+
+
+@njit(cache=True)
+def groups_of_range(leaf, start, end, nxt, lo, hi, group_size):
+    """The highest nodes with at most ``group_size`` particles (or leaves) that
+    overlap the particle range [lo, hi), in key order: the groups that share
+    one candidate gather."""
+    out = np.empty(leaf.size, np.int64)
+    m = 0
+    node = 0
+    while node < leaf.size:
+        if end[node] <= lo or start[node] >= hi:
+            node = nxt[node]
+        elif leaf[node] or end[node] - start[node] <= group_size:
+            out[m] = node
+            m += 1
+            node = nxt[node]
+        else:
+            node += 1
+    return out[:m]
+
+
+def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
+    """Particle ranges (rows first, last) that share one gravity walk: the highest
+    nodes with at most ``group_size`` particles (or leaves), in key order. The
+    domain decomposition never cuts such a node, so the groups, and the sums
+    of every particle, do not depend on the number of ranks."""
+    g = groups_of_range(leaf, start, end, nxt, lo, hi, group_size)
+    return np.column_stack([np.maximum(start[g], lo), np.minimum(end[g], hi)])
+
+
+@njit(cache=True, inline="always")
+def gather_candidates(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, period,
+                      cand):
+    """Indices of the particles of every leaf whose box comes within
+    rfix + coef (hg + hmax[node]) of the group's box, in key order.
+    Returns the count, or -1 if ``cand`` is too small."""
+    nn = start.size
+    m = 0
+    node = 0
+    while node < nn:
+        reach = rfix + coef * (hg + hmax[node])
+        if box_box_dist2(box_lo, box_hi, group, node, period) >= reach * reach:
+            node = nxt[node]
+        elif leaf[node]:
+            for j in range(start[node], end[node]):
+                if m == cand.size:
+                    return -1
+                cand[m] = j
+                m += 1
+            node = nxt[node]
+        else:
+            node += 1
+    return m
+
+
+@njit(cache=True, inline="always")
+def copy_coordinates(pos, cand, nc, cpos):
+    """cpos[k, c] = pos[cand[c], k]: the group's candidates as contiguous rows, so that
+    the distance loop below runs on unit-stride arrays."""
+    for c in range(nc):
+        j = cand[c]
+        cpos[0, c] = pos[j, 0]
+        cpos[1, c] = pos[j, 1]
+        cpos[2, c] = pos[j, 2]
+
+
+@njit(cache=True, inline="always")
+def candidate_distances2(pos, i, cpos, nc, period, d2):
+    """d2[c] = squared minimum-image distance from particle i to candidate c, with the
+    same operations as ``pair_dist2`` (so the same bits), branch-free enough for SIMD."""
+    x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+    p0, p1, p2 = period[0], period[1], period[2]
+    for c in range(nc):
+        dx = min_image(x0 - cpos[0, c], p0)
+        dy = min_image(x1 - cpos[1, c], p1)
+        dz = min_image(x2 - cpos[2, c], p2)
+        d2[c] = dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, inline="always")
+def any_active(active, a, b):
+    for i in range(a, b):
+        if active[i]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def list_minimum(off, idx, values):
+    """out[t] = the smallest values[j] over the list off[t]:off[t + 1] of target t."""
+    out = np.empty(off.size - 1, values.dtype)
+    for t in range(off.size - 1):
+        m = 4611686018427387904  # 2^62 for an empty list (lists hold the target itself)
+        for n in range(off[t], off[t + 1]):
+            m = min(m, values[idx[n]])
+        out[t] = m
+    return out

@@ -1,0 +1,124 @@
+"""Symmetric neighbour lists: CSR lists of every j within the pair-mean kernel
+support of i, one candidate gather per walk group (serial and threaded,
+the same lists), and their compaction to a subset of rows.
+
+Every walk visits particles in key order (see ``octree``), so the lists, and
+every sum taken along them, come out in the canonical order.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
+                                gather_candidates, groups_of_range)
+
+@njit(cache=True)
+def compact_lists(off, idx, rows):
+    """The CSR lists of ``rows`` alone (rows index ``off``), in that order."""
+    out_off = np.empty(rows.size + 1, np.int64)
+    m = 0
+    for t in range(rows.size):
+        out_off[t] = m
+        m += off[rows[t] + 1] - off[rows[t]]
+    out_off[rows.size] = m
+    out_idx = np.empty(m, np.int64)
+    for t in range(rows.size):
+        a = off[rows[t]]
+        n = off[rows[t] + 1] - a
+        out_idx[out_off[t]:out_off[t] + n] = idx[a:a + n]
+    return out_off, out_idx
+
+
+@njit(cache=True)
+def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
+                          period, off, idx, cand, active):
+    """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2,
+    for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
+    candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
+    ``cand`` is full (the caller grows that buffer and calls again). active: None, or a
+    flag per target: groups without a flagged target get empty lists (block time steps)."""
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
+                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active)
+    if m >= 0:
+        off[hi - lo] = m
+    return m
+
+
+@njit(cache=True, parallel=True)
+def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, nxt, leaf, box_lo,
+                                   box_hi, hmax, period, off, idx, cand, active):
+    """:func:`group_neighbour_lists` with the groups cut into ``chunks`` runs that
+    numba threads serve at once, each into its own share of ``idx`` (in proportion
+    to its particles); the shares are then closed up in order, so the lists are
+    those of the serial call. Same returns (-1 also when one share is full)."""
+    groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
+    ng = groups.size
+    n = max(hi - lo, 1)
+    first = np.empty(chunks + 1, np.int64)  # first target particle of each chunk
+    for c in range(chunks):
+        g0 = c * ng // chunks
+        first[c] = max(start[groups[g0]], lo) - lo if g0 < ng else hi - lo
+    first[chunks] = hi - lo
+    share = np.empty(chunks + 1, np.int64)
+    for c in range(chunks + 1):
+        share[c] = idx.size * first[c] // n
+    stop = np.empty(chunks, np.int64)
+    for c in prange(chunks):
+        stop[c] = _lists_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, h, lo,
+                                   hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
+                                   period, off, idx, share[c], share[c + 1], np.empty_like(cand),
+                                   active)
+    for c in range(chunks):
+        if stop[c] < 0:
+            return stop[c]
+    m = 0
+    for c in range(chunks):  # close up: shares only move towards the front
+        shift = share[c] - m
+        for k in range(share[c], stop[c]):
+            idx[k - shift] = idx[k]
+        for i in range(first[c], first[c + 1]):
+            off[i] -= shift
+        m += stop[c] - share[c]
+    off[hi - lo] = m
+    return m
+
+
+@njit(cache=True)
+def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf, box_lo, box_hi,
+                     hmax, period, off, idx, m, cap, cand, active):
+    """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
+    where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
+    cpos = np.empty((3, cand.size))
+    ch = np.empty(cand.size)
+    d2 = np.empty(cand.size)
+    for g in range(g0, g1):
+        gnode = groups[g]
+        a = max(start[gnode], lo)
+        b = min(end[gnode], hi)
+        if active is not None and not any_active(active, a - lo, b - lo):
+            for i in range(a, b):
+                off[i - lo] = m
+            continue
+        nc = gather_candidates(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf,
+                               box_lo, box_hi, period, cand)
+        if nc < 0:
+            return -2
+        copy_coordinates(pos, cand, nc, cpos)
+        for c in range(nc):
+            ch[c] = h[cand[c]]
+        for i in range(a, b):
+            off[i - lo] = m
+            if active is not None and not active[i - lo]:
+                continue
+            hi_ = h[i]
+            candidate_distances2(pos, i, cpos, nc, period, d2)
+            if m + nc > cap:
+                return -1
+            for c in range(nc):
+                # branch-free compaction: a mispredicted branch per candidate costs more
+                rr = half * (hi_ + ch[c])
+                idx[m] = cand[c]
+                m += 1 if d2[c] < rr * rr else 0
+    return m
