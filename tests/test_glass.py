@@ -8,6 +8,11 @@ from parsph.ics import glass as G
 from parsph.prepare.glass import make_glass
 
 
+def density_noise(store) -> float:
+    """rms deviation over mean of the SPH density."""
+    return float(np.std(store["rho"]) / np.mean(store["rho"]))
+
+
 def axis_alignment(pos: np.ndarray) -> float:
     """Mean over particles of max(|n_x|, |n_y|, |n_z|) of the direction to the
     nearest neighbour (periodic unit cube): 1 on a cubic lattice, ~0.78 for
@@ -42,7 +47,7 @@ def test_glass_is_smooth_isotropic_and_stored(tmp_path, monkeypatch, run):
                       "run.max_steps=1", "run.snapshots=false"])
     rnd = run("box", ["initial=off", "initial.kind=random_box", "initial.n=2000",
                       "run.max_steps=1", "run.snapshots=false"])
-    assert G.density_noise(sim.store) < 0.2 * G.density_noise(rnd.store)
+    assert density_noise(sim.store) < 0.2 * density_noise(rnd.store)
     print(f"glass: noise {noise:.4f} after {steps} steps; alignment {axis_alignment(pos):.3f} "
           f"(isotropic {iso:.3f})")
 
