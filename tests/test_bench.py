@@ -28,7 +28,7 @@ def test_size_fit_recovers_a_power_law(monkeypatch):
         return {"particles": particles, "seconds_per_step": t, "updates_per_second":
                 particles / t, "phases_seconds_per_step": {}}
 
-    monkeypatch.setattr(bench, "run_bench", fake)
+    monkeypatch.setattr(bench.sizes, "run_bench", fake)  # the name size_bench calls
     r = bench.size_bench("plummer", [10000, 100000, 1000000], 1, None, MPI.COMM_SELF)
     assert abs(r["power_law"]["p"] - 1.2) < 1e-9 and r["power_law"]["max_rel_dev"] < 1e-9
     assert r["linear"]["max_rel_dev"] > 0.3  # a linear law does not fit N^1.2
