@@ -231,6 +231,16 @@ def test_prepare_above_engine_and_ics(graph):
     assert not bad, f"{PREPARE} imported by the engine, ics or below: {', '.join(bad)}"
 
 
+#: a module is one job: past this many lines it is doing several
+MAX_LINES = 320
+
+
+def test_modules_stay_small():
+    big = {m: n for m, path in module_files().items()
+           if (n := len(path.read_text().splitlines())) > MAX_LINES}
+    assert not big, f"modules over {MAX_LINES} lines: {big}"
+
+
 def test_rooms_import_only_below(graph):
     bad = forbidden_imports(graph[0])
     assert not bad, "imports the rooms of docs/architecture.md forbid: " + ", ".join(bad)
