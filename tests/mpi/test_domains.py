@@ -131,10 +131,10 @@ def test_fast_stream_migrates(scene_name, tmp_path_factory):
         if f in ref.store:
             assert np.array_equal(gathered(par, f), ref.store[f]), f
     assert np.array_equal(np.sort(gathered(par, "id")), np.arange(store.n))
-    assert par.decomp.migrated_total > 0.1 * store.n
+    assert par.order.decomp.migrated_total > 0.1 * store.n
     # each rank owns the keys between its splitters
-    keys = par.keys
-    sp = np.concatenate(([0], par.decomp.splitters.astype(np.int64), [np.iinfo(np.int64).max]))
+    keys = par.order.keys
+    sp = np.concatenate(([0], par.order.decomp.splitters.astype(np.int64), [np.iinfo(np.int64).max]))
     r = COMM.Get_rank()
     assert keys.size == 0 or (keys.astype(np.int64).min() >= sp[r]
                               and keys.astype(np.int64).max() < sp[r + 1])
