@@ -134,7 +134,8 @@ def test_fast_stream_migrates(scene_name, tmp_path_factory):
     assert par.order.decomp.migrated_total > 0.1 * store.n
     # each rank owns the keys between its splitters
     keys = par.order.keys
-    sp = np.concatenate(([0], par.order.decomp.splitters.astype(np.int64), [np.iinfo(np.int64).max]))
+    splitters = par.order.decomp.splitters.astype(np.int64)
+    sp = np.concatenate(([0], splitters, [np.iinfo(np.int64).max]))
     r = COMM.Get_rank()
     assert keys.size == 0 or (keys.astype(np.int64).min() >= sp[r]
                               and keys.astype(np.int64).max() < sp[r + 1])
