@@ -99,3 +99,17 @@ def test_prepare_command_makes_each_input_once(tmp_path):
             assert np.array_equal(star["pos"], f["Coordinates"][...])
     finally:
         del os.environ["PARSPH_CACHE"]
+
+
+def test_a_failed_preparation_says_which_input(tmp_path, monkeypatch):
+    """A star too small for its neighbour number fails in its glass ball: the
+    error names the chain of inputs, not only the glass scene's complaint."""
+    from parsph.errors import ParsphError
+
+    monkeypatch.setenv("PARSPH_CACHE", str(tmp_path))
+    with pytest.raises(ParsphError) as err:
+        prepare(load_scene("polytrope", ["initial.n=10"]), MPI.COMM_SELF)
+    text = str(err.value)
+    assert text.startswith("preparing a relaxed polytrope of 10 particles")
+    assert "preparing a glass of 22 particles" in text and "kernel support" in text
+    assert not list(tmp_path.rglob("*.h5"))  # nothing half made is left in the cache

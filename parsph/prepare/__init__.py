@@ -54,8 +54,11 @@ def _prepare(scene, domain: Domain, comm, depth: int) -> None:
             return
         for req in todo:
             raw_of, make = MAKERS[type(req)]
-            _prepare(_build(raw_of(req)), domain, comm, depth + 1)
-            make(req, comm)
+            try:
+                _prepare(_build(raw_of(req)), domain, comm, depth + 1)
+                make(req, comm)
+            except ParsphError as exc:  # say which input failed: its scene is not the user's
+                raise type(exc)(f"preparing {req.describe()}: {exc}") from None
     raise RunError(f"scene '{scene.run.name}': its inputs are still missing after "
                    f"{MAX_ROUNDS} rounds of preparation: {', '.join(map(str, missing(scene)))}")
 
