@@ -102,9 +102,6 @@ class Simulation(ClockFace):
         self.output = RunOutput(self.view, out_dir, quiet=quiet, overwrite=overwrite)
 
     # ---- the parts, composed ------------------------------------------------
-    def wrap_periodic(self, pos: np.ndarray) -> None:
-        self.order.wrap_periodic(pos)
-
     def sort_and_build(self) -> None:
         """Canonical order, this step's domains (migration) and the tree (collective)."""
         self.store = self.order.sort_and_build(self.store, self.ctx)
