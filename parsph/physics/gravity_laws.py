@@ -17,10 +17,11 @@ Softening of the pull of j on i (G = 1 below; ``q = r / h``):
                    phi~'= 8/3 q - 3 q^2 + 6/5 q^3 - 1/6 q^4 - 1/(15 q^2)
       q >= 2:      phi~ = -1/q,  phi~' = 1/q^2
 
-Tree nodes carry mass, centre of mass, the traceless quadrupole
-Q_ab = sum m (3 d_a d_b - d^2 delta_ab) and their size (largest box side),
-combined bottom-up in a fixed order (:func:`node_moments`, and
-:func:`combine_top` for the distributed top tree).
+Tree nodes carry mass, centre of mass, the second moment P_ab = sum m 3 d_a d_b
+about it and their size (largest box side), combined bottom-up in a fixed order
+(:func:`node_moments`, and :func:`combine_top` for the distributed top tree).
+P holds the traceless quadrupole Q = P - T delta (T = sum m d^2 = tr P / 3) and
+the trace T, which the Plummer expansion needs (:func:`multipole_field`).
 """
 from __future__ import annotations
 
@@ -96,8 +97,8 @@ def pair_field(dx, dy, dz, hi, hj, mj, soft, eps, G):
 
 @njit(cache=True)
 def node_moments(start, end, nxt, leaf, box_lo, box_hi, pos, mass):
-    """Mass, centre of mass, traceless quadrupole (xx, yy, zz, xy, xz, yz) and
-    size (largest box side) of every node, bottom-up in a fixed order."""
+    """Mass, centre of mass, second moment P (xx, yy, zz, xy, xz, yz) and size
+    (largest box side) of every node, bottom-up in a fixed order."""
     nn = start.size
     M = np.zeros(nn)
     com = np.zeros((nn, 3))
@@ -188,20 +189,28 @@ def combine_top(nxt, given, M, com, Q, size, box_lo, box_hi, hbox_lo, hbox_hi, h
 
 @njit(cache=True, inline="always")
 def _add_quad(Q, i, m, dx, dy, dz):
-    d2 = dx * dx + dy * dy + dz * dz
-    Q[i, 0] += m * (3.0 * dx * dx - d2)
-    Q[i, 1] += m * (3.0 * dy * dy - d2)
-    Q[i, 2] += m * (3.0 * dz * dz - d2)
+    Q[i, 0] += m * 3.0 * dx * dx
+    Q[i, 1] += m * 3.0 * dy * dy
+    Q[i, 2] += m * 3.0 * dz * dz
     Q[i, 3] += m * 3.0 * dx * dy
     Q[i, 4] += m * 3.0 * dx * dz
     Q[i, 5] += m * 3.0 * dy * dz
 
 
 @njit(cache=True, inline="always")
-def multipole_field(dx, dy, dz, m, q0, q1, q2, q3, q4, q5, quadrupole, G):
+def multipole_field(dx, dy, dz, m, p0, p1, p2, q3, q4, q5, quadrupole, eps2, G):
     """Acceleration and potential at offset (dx, dy, dz) from a node's centre of mass,
-    for its mass m and quadrupole (q0..q5 = Q_xx, Q_yy, Q_zz, Q_xy, Q_xz, Q_yz)."""
-    r2 = dx * dx + dy * dy + dz * dz
+    for its mass m and second moment (p0, p1, p2, q3, q4, q5 = P_xx, P_yy, P_zz,
+    P_xy, P_xz, P_yz; the off-diagonal ones are the quadrupole's).
+
+    eps2 = epsilon^2 for a node of Plummer spheres, 0 otherwise (point masses, and
+    kernel softening, whose accepted nodes lie beyond the kernel overlap). The
+    expansion of sum m / sqrt(|d - s|^2 + eps^2) to second order in s is the
+    Newtonian one at S^2 = r^2 + eps^2 plus the trace's term, which vanishes for
+    eps = 0 (1/r is harmonic):
+
+        phi = -G [m / S + (d.Q.d - T eps^2) / (2 S^5)]"""
+    r2 = dx * dx + dy * dy + dz * dz + eps2
     rinv = 1.0 / math.sqrt(r2)
     rinv2 = rinv * rinv
     gm3 = G * m * rinv * rinv2
@@ -210,14 +219,16 @@ def multipole_field(dx, dy, dz, m, q0, q1, q2, q3, q4, q5, quadrupole, G):
     az = -gm3 * dz
     ph = -G * m * rinv
     if quadrupole:
+        t = (p0 + p1 + p2) / 3.0
+        q0, q1, q2 = p0 - t, p1 - t, p2 - t
         qx = q0 * dx + q3 * dy + q4 * dz
         qy = q3 * dx + q1 * dy + q5 * dz
         qz = q4 * dx + q5 * dy + q2 * dz
         dqd = dx * qx + dy * qy + dz * qz
         r5 = rinv2 * rinv2 * rinv
-        c7 = 2.5 * dqd * r5 * rinv2
+        c7 = 2.5 * (dqd - t * eps2) * r5 * rinv2
         ax += G * (qx * r5 - c7 * dx)
         ay += G * (qy * r5 - c7 * dy)
         az += G * (qz * r5 - c7 * dz)
-        ph -= 0.5 * G * dqd * r5
+        ph -= 0.5 * G * (dqd - t * eps2) * r5
     return ax, ay, az, ph

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.physics.gravity_laws import KERNEL, kernel_pair_field, multipole_field, pair_field
+from parsph.physics.gravity_laws import (KERNEL, PLUMMER, kernel_pair_field, multipole_field,
+                                         pair_field)
 from parsph.tree.octree import box_dist2, boxes_dist2
 
 GEOMETRIC, RELATIVE = 0, 1
@@ -56,6 +57,9 @@ def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, q
     accumulator: every particle still sums its terms in list order (the bits of
     a particle-by-particle loop), while the independent particles fill the
     vector lanes."""
+    # accepted nodes of Plummer spheres pull with the softened expansion; there is
+    # no overlap reach (no length in the walk's opening test) to keep them far off
+    eps2 = eps * eps if soft == PLUMMER else 0.0
     for k in range(ng):
         x[k] = pos[lanes[k], 0]
         y[k] = pos[lanes[k], 1]
@@ -72,7 +76,7 @@ def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, q
         q0, q1, q2, q3, q4, q5 = Q[nd, 0], Q[nd, 1], Q[nd, 2], Q[nd, 3], Q[nd, 4], Q[nd, 5]
         for k in range(ng):
             fx, fy, fz, fp = multipole_field(x[k] - c0, y[k] - c1, z[k] - c2, m, q0, q1, q2, q3,
-                                             q4, q5, quadrupole, G)
+                                             q4, q5, quadrupole, eps2, G)
             ax[k] += fx
             ay[k] += fy
             az[k] += fz

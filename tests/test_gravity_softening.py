@@ -1,0 +1,104 @@
+"""Softened gravity: the tree with Plummer softening against direct summation,
+and the kernel-softening law of each kernel against the mass it encloses."""
+import math
+
+import numpy as np
+import pytest
+
+from parsph.physics.gravity import (GEOMETRIC, KERNEL, PLUMMER, direct_gravity, node_moments,
+                                    tree_gravity)
+from parsph.tree import build_tree, morton_keys, sort_order
+from parsph.tree.groups import GROUP_SIZE, walk_groups
+from parsph.tree.octree import node_hboxes
+
+
+def key_ordered(pos):
+    lo = pos.min(axis=0)
+    keys = morton_keys(pos, lo, float(np.max(pos.max(axis=0) - lo)) * 1.0001)
+    order = sort_order(keys, np.arange(pos.shape[0]))
+    return pos[order], keys[order]
+
+
+def tree_forces(pos, keys, mass, hg, soft, eps, theta):
+    """Accelerations of every particle from a serial tree walk (quadrupoles on)."""
+    n = pos.shape[0]
+    t = build_tree(keys, pos, 8)
+    hlo, hhi = node_hboxes(t.start, t.end, t.next, t.leaf, pos, hg)
+    M, com, Q, size = node_moments(t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, pos, mass)
+    groups = walk_groups(t.leaf, t.start, t.end, t.next, 0, n, GROUP_SIZE)
+    acc, phi, inter = np.zeros((n, 3)), np.zeros(n), np.zeros(n, np.int64)
+    tree_gravity(pos, mass, hg, groups, t.start, t.end, t.next, t.leaf,
+                 np.zeros(t.n_nodes, np.bool_), hlo, hhi, M, com, Q, size, theta, GEOMETRIC, 0.0,
+                 np.zeros(n), True, soft, eps, 1.0, acc, phi, inter, None)
+    return acc, phi
+
+
+def direct_forces(pos, mass, hg, soft, eps):
+    n = pos.shape[0]
+    acc, phi = np.zeros((n, 3)), np.zeros(n)
+    direct_gravity(pos, mass, hg, np.arange(n), soft, eps, 1.0, acc, phi)
+    return acc, phi
+
+
+def rms_error(a, ref):
+    return math.sqrt(np.mean(np.sum((a - ref) ** 2, axis=1) / np.sum(ref**2, axis=1)))
+
+
+@pytest.mark.parametrize("distance", [3.0, 10.0])
+def test_plummer_node_pulls_as_its_particles_do(distance):
+    """A compact clump (size 0.1 eps, one accepted node) at 3 and 10 eps from a
+    light probe: the unsoftened multipole pulled the probe 17% and 1.5% too hard,
+    (1 + eps^2/d^2)^1.5 - 1, and the clump's own particles (all within 0.2 eps of
+    each other) as point masses; the softened expansion agrees with direct
+    summation to the clump's next order, (0.05 / 3)^2 ~ 3e-4 at most."""
+    eps = 1.0
+    rng = np.random.default_rng(5)
+    clump = rng.uniform(-0.05, 0.05, size=(100, 3))
+    pos, keys = key_ordered(np.vstack([clump, [[distance, 0.0, 0.0]]]))
+    mass = np.where(pos[:, 0] > 1.0, 1e-6, 0.01)
+    hg = np.zeros(101)
+    a_tree, phi_tree = tree_forces(pos, keys, mass, hg, PLUMMER, eps, 0.5)
+    a_ref, phi_ref = direct_forces(pos, mass, hg, PLUMMER, eps)
+    err = np.linalg.norm(a_tree - a_ref, axis=1) / np.linalg.norm(a_ref, axis=1)
+    probe = int(np.argmax(pos[:, 0]))
+    excess = np.linalg.norm(a_tree[probe]) / np.linalg.norm(a_ref[probe]) - 1
+    print(f"d = {distance} eps: probe pulled {excess:.3e} too hard; max relative force "
+          f"error {err.max():.3e}, potential {np.max(np.abs(phi_tree / phi_ref - 1)):.3e}")
+    assert abs(excess) < 1e-4
+    assert err.max() < 1e-3
+    assert np.max(np.abs(phi_tree / phi_ref - 1)) < 1e-3
+
+
+def plummer_sphere(n, seed):
+    rng = np.random.default_rng(seed)
+    r = 1.0 / np.sqrt(rng.uniform(1e-3, 1.0, n) ** (-2.0 / 3.0) - 1.0)
+    v = rng.normal(size=(n, 3))
+    return r[:, None] * v / np.linalg.norm(v, axis=1)[:, None]
+
+
+def test_plummer_softened_tree_is_as_accurate_as_kernel_softening():
+    """4000 particles of a Plummer sphere (scale radius 1), epsilon up to half the
+    scale radius: the tree's rms relative force error against direct summation
+    stays at the level of the kernel softening's (h = epsilon) at the same theta.
+    Measured over theta = 0.8 ... 0.3 and eps = 0.05 ... 0.5: Plummer with the
+    unsoftened multipoles 1.2e-2 ... 0.45; softened 4.1e-5 ... 1.8e-3, kernel
+    3.0e-5 ... 1.7e-3, at most 1.84x the kernel's (eps = 0.5, where the kernel
+    opens every node within 2h = 1, the inner half of the mass, which the Plummer
+    walk, without an overlap reach, takes as multipoles); the bound is 2.5x."""
+    pos, keys = key_ordered(plummer_sphere(4000, 2))
+    mass = np.full(4000, 1.0 / 4000)
+    zero = np.zeros(4000)
+    for eps in (0.05, 0.2, 0.5):
+        a_ref, phi_ref = direct_forces(pos, mass, zero, PLUMMER, eps)
+        k_ref, _ = direct_forces(pos, mass, np.full(4000, eps), KERNEL, 0.0)
+        errors = []
+        for theta in (0.8, 0.5, 0.3):
+            a, phi = tree_forces(pos, keys, mass, zero, PLUMMER, eps, theta)
+            k, _ = tree_forces(pos, keys, mass, np.full(4000, eps), KERNEL, 0.0, theta)
+            e_p, e_k = rms_error(a, a_ref), rms_error(k, k_ref)
+            print(f"eps {eps} theta {theta}: plummer {e_p:.3e} (phi "
+                  f"{np.max(np.abs(phi / phi_ref - 1)):.2e}), kernel {e_k:.3e}")
+            assert e_p < 2.5 * e_k
+            assert np.max(np.abs(phi / phi_ref - 1)) < 1e-2
+            errors.append(e_p)
+        assert errors[1] < 5e-3 and errors[0] > errors[1] > errors[2], errors
