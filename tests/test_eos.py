@@ -142,9 +142,47 @@ def test_h2_he_scene_runs_with_u(run):
 
 
 # ---- hydrogen-helium ------------------------------------------------------
-def test_gamma_eff_is_five_thirds_when_cold():
-    g = h2_he.gamma_eff([5.0, 20.0, 30.0], X, Y, T_DISS)
-    assert np.all(np.abs(g - 5.0 / 3.0) < 1e-6), g
+def _closed_u(T):
+    """u(T) per gram of the molecular gas in closed form: translation, the
+    rotational mean energy of the partition functions, the oscillator's."""
+    T = np.asarray(T, dtype=float)
+    return K_B / M_H * (0.5 * X * (1.5 * T + h2_he.u_rot(T) + h2_he.THETA_VIB
+                                   / np.expm1(h2_he.THETA_VIB / T)) + 0.25 * Y * 1.5 * T)
+
+
+def test_gamma1_is_cp_over_cv_where_the_composition_is_frozen(table):
+    """Gamma_1 of the tables against c_p / c_v = 1 + (k / (mu m_H)) / c_v, c_v the
+    derivative of the closed-form energy (not the variance formula the tables use)."""
+    T = np.array([50.0, 300.0])
+    d = 1e-4 * T
+    cv = (_closed_u(T + d) - _closed_u(T - d)) / (2 * d)
+    cp_cv = 1.0 + K_B / (h2_he.mu_molecular(X, Y) * M_H) / cv
+    u = np.array([h2_he.u_of_T(t, X, Y, T_DISS) for t in T])
+    _, _, _, g = h2_he.h2_he_state(1e-10, u, table)
+    np.testing.assert_allclose(g, cp_cv, rtol=2e-7)
+    assert g[0] == pytest.approx(1.66494, abs=1e-5) and g[1] == pytest.approx(1.43500, abs=1e-5)
+    # 1e4 K is atomic and the ionisation is frozen only when dense: at 1e2 g/cm^3 Saha
+    # leaves x = 2.8e-6 and c_p / c_v = 5/3 holds to 1.4e-4; at 1e-10 g/cm^3 the gas
+    # is 90% ionised and Gamma_1 = 1.17
+    for rho, expect, tol in ((1e2, 5.0 / 3.0, 2e-4), (1e-10, 1.1714, 1e-3)):
+        u = h2_he.u_of_T(1e4, X, Y, T_DISS, rho=rho)
+        T, _, _, g = h2_he.h2_he_state(rho, np.array([u]), table)
+        assert T[0] == pytest.approx(1e4, rel=2e-4)
+        assert g[0] == pytest.approx(expect, abs=tol), (rho, g)
+
+
+def test_gamma1_on_the_dissociation_plateau(table):
+    """On the plateau P / rho = (k/m_H) T_diss / mu(u) with 1/mu linear in u, so
+    Gamma_1 = 1 + (k/m_H) T_diss d(1/mu)/du = 1 + k T_diss / E_diss; the old
+    Gamma_eff = 1 + P / (rho u) was 1.23 at a tenth of it."""
+    u0 = h2_he.u_of_T(T_DISS, X, Y, T_DISS)
+    u = u0 + np.array([0.1, 0.5, 0.9]) * h2_he.latent_heat(X)
+    _, mu, prho, g = h2_he.h2_he_state(1e-8, u, table)
+    np.testing.assert_allclose(g, 1.0 + K_B * T_DISS / (4.48 * EV), rtol=1e-14)
+    assert g[0] == pytest.approx(1.03847, abs=1e-5)
+    assert 1.0 + prho[0] / u[0] == pytest.approx(1.23, abs=0.01)
+    P, c = h2_he.pressure_h2_he(np.full(3, 1e-8), u, table)
+    np.testing.assert_allclose(c, np.sqrt(g * prho), rtol=1e-14)
 
 
 def test_rotational_rise_of_cv():
@@ -158,9 +196,7 @@ def test_rotational_rise_of_cv():
 
 def test_integrated_u_matches_partition_function_energy():
     T = np.array([30.0, 100.0, 300.0, 1500.0])
-    closed = K_B / M_H * (0.5 * X * (1.5 * T + h2_he.u_rot(T)
-                                     + h2_he.THETA_VIB / np.expm1(h2_he.THETA_VIB / T))
-                          + 0.25 * Y * 1.5 * T)
+    closed = _closed_u(T)
     quad = np.array([h2_he.u_of_T(t, X, Y, T_DISS) for t in T])
     np.testing.assert_allclose(quad, closed, rtol=1e-10)
 
@@ -179,9 +215,9 @@ def test_mu_molecular_to_atomic(table):
     assert h2_he.mu_molecular(X, Y) == pytest.approx(1 / 0.42, rel=1e-15)   # 2.381
     assert h2_he.mu_atomic(X, Y) == pytest.approx(1 / 0.77, rel=1e-15)      # 1.299
     u_lo = h2_he.u_of_T(100.0, X, Y, T_DISS)
-    u_hi = h2_he.u_of_T(5000.0, X, Y, T_DISS)
+    u_hi = h2_he.u_of_T(5000.0, X, Y, T_DISS, rho=1e-2)     # Saha: x = 7e-8
     assert table.mu_of_u(u_lo) == pytest.approx(2.381, abs=1e-3)
-    assert table.mu_of_u(u_hi) == pytest.approx(1.299, abs=1e-3)
+    assert table.mu_of_u(u_hi, 1e-2) == pytest.approx(1.299, abs=1e-3)
     # half the latent heat supplied: half the molecules dissociated
     u_mid = h2_he.u_of_T(T_DISS, X, Y, T_DISS) + 0.5 * h2_he.latent_heat(X)
     assert 1 / table.mu_of_u(u_mid) == pytest.approx(0.5 * X * 1.5 + 0.25 * Y, rel=1e-12)
@@ -189,11 +225,18 @@ def test_mu_molecular_to_atomic(table):
 
 
 def test_temperature_round_trip(table):
+    """T(u(T)) with u from scipy's quadrature: molecular and dissociating gas (u alone),
+    and atomic gas from 2001 K to 1e5 K, at a density where Saha leaves it neutral
+    below 1e4 K and ionises it above (rho = 1e-2 g/cm^3: x = 0.28 at 3e4 K)."""
     rng = np.random.default_rng(3)
-    T = np.concatenate([10 ** rng.uniform(0, 5, 150), [1.0, 85.4, 1999.0, 2001.0, 9.9e4]])
+    T = np.concatenate([10 ** rng.uniform(0, np.log10(T_DISS), 100), [1.0, 85.4, 1999.0]])
     u = np.array([h2_he.u_of_T(t, X, Y, T_DISS) for t in T])
     err = np.max(np.abs(table.temperature(u) / T - 1))
     assert err < 1e-6, err
+    T = np.concatenate([10 ** rng.uniform(np.log10(2001.0), 5, 60), [2001.0, 9.9e4]])
+    u = np.array([h2_he.u_of_T(t, X, Y, T_DISS, rho=1e-2) for t in T])
+    err = np.max(np.abs(table.temperature(u, 1e-2) / T - 1))
+    assert err < 1e-4, err
 
 
 def test_table_is_built_once():

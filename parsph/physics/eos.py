@@ -5,7 +5,8 @@ isothermal:  P = c_s^2 rho,                   c = c_s
 polytropic:  P = K rho^gamma,                 c = sqrt(gamma P / rho)
 barotropic:  P = K_k rho^gamma_k on rho_k < rho <= rho_{k+1} (gamma 1, 7/5, 1.1, 5/3),
              continuous, c = sqrt(gamma_k P / rho)
-h2_he:       P = rho k T(u) / (mu(u) m_H) from tables (parsph.physics.h2_he)
+h2_he:       P = rho k T / (mu m_H), T and mu from tables in u (and rho once the
+             gas ionises), c = sqrt(Gamma_1 P / rho) (parsph.physics.h2_he)
 isothermal, polytropic and barotropic have no u field and no energy equation.
 """
 from __future__ import annotations
@@ -76,7 +77,8 @@ class EquationOfState(Effect):
         if self.p.kind == "h2_he":
             units = Units.from_scene(scene.units)
             self.lookup = h2_he_table(self.p.X, self.p.Y, self.p.T_diss)
-            self.u_to_cgs, self.gas_constant = units.energy_per_mass_cgs, units.gas_constant
+            self.u_to_cgs = units.energy_per_mass_cgs
+            self.rho_to_cgs = units.mass_g / units.length_cm**3
 
     def stages(self):
         return {"eos": self.pressure}
@@ -98,7 +100,8 @@ class EquationOfState(Effect):
         elif p.kind == "barotropic":
             P, c = pressure_barotropic(rho, p.cs, (p.rho_1, p.rho_2, p.rho_3))
         elif p.kind == "h2_he":
-            P, c = pressure_h2_he(rho, ctx.u[own], self.lookup, self.u_to_cgs, self.gas_constant)
+            P, c = pressure_h2_he(rho, ctx.u[own], self.lookup, u_to_cgs=self.u_to_cgs,
+                                  rho_to_cgs=self.rho_to_cgs, ids=s["id"][own])
         else:
             P, c = pressure_polytropic(rho, p.K, p.gamma)
         s["P"][own] = P

@@ -20,18 +20,23 @@ T(u), mu(u) in cgs, built once per (X, Y, T_diss) and cached.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from parsph.physics.h2_he_lookup import (RHO_MAX, RHO_MIN, T_TOP, H2HeTable, OutOfTableError,
+                                         ionised_grid)
+from parsph.physics.ionisation import solve_temperature
 from parsph.units import EV, K_B, M_H
+
+__all__ = ["H2HeTable", "OutOfTableError", "RHO_MAX", "RHO_MIN", "T_TOP", "h2_he_table",
+           "h2_he_state", "pressure_h2_he", "temperature_h2_he"]
 
 THETA_ROT = 85.4        # K, rotational temperature of H2
 THETA_VIB = 6100.0      # K, vibrational temperature of H2
 E_DISS = 4.48 * EV      # erg, dissociation energy of one H2 molecule
 ORTHO_FRACTION = 0.75   # ortho:para = 3:1
-T_MIN, T_MAX = 1.0, 1.0e5       # K, table range (neutral gas: ionisation ignored above ~1e4 K)
+T_MIN = 1.0                     # K, first node above T = 0 of the molecular table
 NODES_PER_DECADE = 2000         # keeps the linear interpolation error of T(u) below 1e-7
 PLATEAU_NODES = 257             # nodes across the dissociation plateau (mu is not linear in u)
 _J_MAX = 80                     # rotational levels summed; J(J+1) theta / T_diss >> 50 beyond
@@ -99,9 +104,11 @@ def latent_heat(X: float) -> float:
     return 0.5 * X / M_H * E_DISS
 
 
-def u_of_T(T: float, X: float, Y: float, T_diss: float) -> float:
+def u_of_T(T: float, X: float, Y: float, T_diss: float, rho: float | None = None) -> float:
     """u(T) in erg/g by adaptive quadrature of c_v (the reference the tables are tested
-    against). At T = T_diss it returns the start of the plateau."""
+    against). At T = T_diss it returns the start of the plateau. Above T_diss the
+    gas is atomic: in Saha equilibrium at density ``rho`` (g/cm^3), or, with
+    ``rho=None``, neutral (the model without ionisation)."""
     from scipy.integrate import quad
 
     f = lambda t: float(cv_molecular(np.array([t]), X, Y)[0])  # noqa: E731
@@ -110,6 +117,10 @@ def u_of_T(T: float, X: float, Y: float, T_diss: float) -> float:
     u, _ = quad(f, 0.0, top, points=brk or None, epsabs=0.0, epsrel=1e-13, limit=500)
     if T > T_diss:
         u += latent_heat(X) + cv_atomic(X, Y) * (T - T_diss)
+        if rho is not None:  # the electrons' heat and the ionisation energy on top
+            from parsph.physics.ionisation import ionised_state
+
+            u += float(ionised_state(rho, T, X, Y)["w"]) - cv_atomic(X, Y) * T
     return u
 
 
@@ -124,59 +135,87 @@ def _integrate_molecular(T: np.ndarray, X: float, Y: float) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(du)])
 
 
-@dataclass(frozen=True)
-class H2HeTable:
-    """Nodes of u (erg/g, increasing), T (K) and mu; interpolate linearly in u."""
-    u: np.ndarray
-    T: np.ndarray
-    mu: np.ndarray
-
-    def temperature(self, u_cgs: np.ndarray) -> np.ndarray:
-        return np.interp(u_cgs, self.u, self.T)
-
-    def mu_of_u(self, u_cgs: np.ndarray) -> np.ndarray:
-        return np.interp(u_cgs, self.u, self.mu)
 
 
 @lru_cache(maxsize=8)
 def h2_he_table(X: float, Y: float, T_diss: float) -> H2HeTable:
-    """The lookup tables for one composition and crossover, built once per process."""
+    """The lookup tables for one composition and crossover, built once per process
+    (about a second: the ionised grid has 2e5 nodes)."""
+    if not X + Y > 0.0:
+        raise ValueError("h2_he needs hydrogen or helium: X + Y > 0")
     decades = np.log10(T_diss / T_MIN)
     T_mol = np.concatenate([[0.0], np.logspace(0.0, np.log10(T_diss),
                                                int(decades * NODES_PER_DECADE) + 1)])
     T_mol[-1] = T_diss  # logspace may miss the end by an ulp; the plateau starts exactly here
     u_mol = _integrate_molecular(T_mol, X, Y)
-    f = np.linspace(0.0, 1.0, PLATEAU_NODES)[1:]            # dissociated fraction
+    f = np.linspace(0.0, 1.0, PLATEAU_NODES)                 # dissociated fraction
     u_plat = u_mol[-1] + f * latent_heat(X)
-    T_at = np.logspace(np.log10(T_diss), np.log10(T_MAX),
-                       int(np.log10(T_MAX / T_diss) * NODES_PER_DECADE) + 1)[1:]
-    u_at = u_plat[-1] + cv_atomic(X, Y) * (T_at - T_diss)
     mu_plat = 1.0 / (0.5 * X * (1.0 + f) + 0.25 * Y)
-    u = np.concatenate([u_mol, u_plat, u_at])
-    T = np.concatenate([T_mol, np.full(f.size, T_diss), T_at])
-    mu = np.concatenate([np.full(T_mol.size, mu_molecular(X, Y)), mu_plat,
-                         np.full(T_at.size, mu_atomic(X, Y))])
-    for a in (u, T, mu):
+    r = K_B / M_H
+    # Gamma_1 = (rho/P)(dP/drho)_u + (1/rho)(dP/du)_rho; P / rho = r T / mu depends on u
+    # alone, so the first term is 1 and the second r d(T/mu)/du: r / (mu c_v) while
+    # molecular (T = 0: rotation and vibration frozen, 5/3), r T_diss d(1/mu)/du
+    # = k T_diss / E_diss on the plateau
+    g_mol = np.concatenate([[5.0 / 3.0], 1.0 + r / (mu_molecular(X, Y)
+                                                    * cv_molecular(T_mol[1:], X, Y))])
+    g_plat = np.full(f.size, 1.0 + K_B * T_diss / E_DISS)
+    grid = ionised_grid(X, Y, T_diss)
+    # above the plateau u = u_shift + w, w the energy of the atoms above their T = 0
+    u_shift = float(u_plat[-1]) - cv_atomic(X, Y) * T_diss
+    arrays = dict(u=np.concatenate([u_mol, u_plat]),
+                  T=np.concatenate([T_mol, np.full(f.size, T_diss)]),
+                  mu=np.concatenate([np.full(T_mol.size, mu_molecular(X, Y)), mu_plat]),
+                  gamma1=np.concatenate([g_mol, g_plat]))
+    for a in list(arrays.values()) + [grid[k] for k in ("ln_T", "ln_N", "gamma2")]:
         a.setflags(write=False)
-    return H2HeTable(u=u, T=T, mu=mu)
+    return H2HeTable(X=X, Y=Y, T_diss=T_diss, u_shift=u_shift, **arrays, **grid)
 
 
-def pressure_h2_he(rho: np.ndarray, u: np.ndarray, table: H2HeTable, u_to_cgs: float,
-                   gas_constant: float) -> tuple[np.ndarray, np.ndarray]:
-    """P = rho (k/m_H) T / mu in code units, and c = sqrt(Gamma_eff P / rho) with
-    Gamma_eff = 1 + P / (rho u), the ratio that an ideal gas of the same P and u
-    would have (5/3 for the cold or atomic gas, lower while rotation, vibration or
-    dissociation absorb energy)."""
-    uc = np.maximum(u, 0.0) * u_to_cgs
-    prho = gas_constant * table.temperature(uc) / table.mu_of_u(uc)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gamma = np.where(u > 0.0, 1.0 + prho / u, 5.0 / 3.0)
-    return rho * prho, np.sqrt(gamma * prho)
+def h2_he_state(rho: np.ndarray, u: np.ndarray, table: H2HeTable, ids: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(T [K], mu, P/rho [erg/g], Gamma_1) at arrays rho [g/cm^3] and u [erg/g].
+    A particle off the tables raises OutOfTableError naming it (by ``ids`` if
+    given, else by index), its rho, u and T: nothing is clamped."""
+    u = np.asarray(u, dtype=float)
+    T, mu, g, bad = table.lookup(rho, u)
+    if bad >= 0:
+        raise OutOfTableError(_off_table_message(np.broadcast_to(rho, u.shape).ravel()[bad],
+                                                 u.ravel()[bad], table, bad, ids))
+    shape = u.shape
+    return T.reshape(shape), mu.reshape(shape), (K_B / M_H * T / mu).reshape(shape), \
+        g.reshape(shape)
 
 
-def gamma_eff(T: np.ndarray, X: float, Y: float, T_diss: float) -> np.ndarray:
-    """Gamma_eff = 1 + P / (rho u) at temperature T (below the plateau, or above it)."""
-    T = np.atleast_1d(np.asarray(T, dtype=float))
-    u = np.array([u_of_T(t, X, Y, T_diss) for t in T])
-    mu = np.where(T <= T_diss, mu_molecular(X, Y), mu_atomic(X, Y))
-    return 1.0 + K_B * T / (mu * M_H * u)
+def pressure_h2_he(rho: np.ndarray, u: np.ndarray, table: H2HeTable, *, u_to_cgs: float = 1.0,
+                   rho_to_cgs: float = 1.0, ids: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """P = rho (k/m_H) T / mu and c = sqrt(Gamma_1 P / rho), in the units of rho and
+    u (cgs by default; code units with the two conversion factors to cgs).
+    Gamma_1 is the adiabatic exponent of the model, (d ln P / d ln rho) along
+    du = (P / rho^2) drho, the path of SPH's energy equation."""
+    _, _, prho, g = h2_he_state(np.asarray(rho) * rho_to_cgs, np.asarray(u) * u_to_cgs,
+                                table, ids)
+    prho = prho / u_to_cgs
+    return rho * prho, np.sqrt(g * prho)
+
+
+def temperature_h2_he(rho: np.ndarray, u: np.ndarray, table: H2HeTable, *,
+                      u_to_cgs: float = 1.0, rho_to_cgs: float = 1.0,
+                      ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(T [K], mu) at rho and u, in cgs or in code units with the conversion factors."""
+    T, mu, _, _ = h2_he_state(np.asarray(rho) * rho_to_cgs, np.asarray(u) * u_to_cgs,
+                              table, ids)
+    return T, mu
+
+
+def _off_table_message(rho: float, u: float, table: H2HeTable, index: int,
+                       ids: np.ndarray | None) -> str:
+    who = f"particle ID {int(ids[index])}" if ids is not None else f"particle index {index}"
+    T = float("nan")
+    w = u - table.u_shift
+    if rho > 0.0 and w > 0.0:  # the model holds at any density: solve it for this one
+        T = solve_temperature(rho, w, table.X, table.Y, table.T_diss, table.T_diss, 1.0)[0]
+    return (f"h2_he EOS: {who} is off the tables: rho = {rho:.4g} g/cm^3, u = {u:.4g} erg/g, "
+            f"T = {T:.4g} K. Above the dissociation plateau (u > {table.u[-1]:.4g} erg/g) "
+            f"they cover {RHO_MIN:g} <= rho <= {RHO_MAX:g} g/cm^3 and T up to about "
+            f"{T_TOP:g} K (Saha ionisation of H and He)")
