@@ -114,19 +114,22 @@ def test_reproduces_the_neutral_tables_where_ionisation_is_negligible(table):
 
 
 def test_tables_against_the_direct_solution(table):
-    """Bilinear interpolation against the solver at random (rho, u): the worst cells
-    are the onset of hydrogen ionisation at the lowest densities."""
+    """The interpolated tables against the solver at random (rho, u), 2000 points:
+    the worst cells lie at the onset of hydrogen ionisation at the lowest densities."""
     rng = np.random.default_rng(7)
-    rho = 10 ** rng.uniform(-18, 2, 400)
-    w = np.exp(table.ln_w0 + rng.uniform(0, 1, 400) * (table.ln_T.shape[1] - 1) * table.d_ln_w)
+    n = 2000
+    rho = 10 ** rng.uniform(-18, 2, n)
+    w = np.exp(table.ln_w0 + rng.uniform(0, 1, n) * (table.ln_T.shape[1] - 1) * table.d_ln_w)
     T, mu, prho, g = h2_he.h2_he_state(rho, table.u_shift + w, table)
     exact = [solve_temperature(r, x, X, Y, T_DISS, T_DISS, 1.0) for r, x in zip(rho, w)]
-    Te = np.array([e[0] for e in exact])
-    pe = np.array([e[1][3] for e in exact])
-    ge = np.array([e[1][4] for e in exact])
-    assert np.max(np.abs(T / Te - 1)) < 1.5e-3 and np.median(np.abs(T / Te - 1)) < 1e-5
-    assert np.max(np.abs(prho / pe - 1)) < 1.5e-3
-    assert np.max(np.abs(g - ge)) < 1e-2 and np.median(np.abs(g - ge)) < 1e-6
+    eT = np.abs(T / np.array([e[0] for e in exact]) - 1)
+    eP = np.abs(prho / np.array([e[1][3] for e in exact]) - 1)
+    eg = np.abs(g - np.array([e[1][4] for e in exact]))
+    print(f"T {eT.max():.2e} (median {np.median(eT):.1e}), P {eP.max():.2e} "
+          f"({np.median(eP):.1e}), Gamma_1 {eg.max():.2e} ({np.median(eg):.1e})")
+    assert eT.max() < 3e-4 and np.median(eT) < 1e-7
+    assert eP.max() < 2e-4 and np.median(eP) < 1e-7
+    assert eg.max() < 3e-3 and np.median(eg) < 1e-7
 
 
 def test_off_the_tables_is_an_error_naming_the_particle(table):

@@ -166,7 +166,7 @@ def h2_he_table(X: float, Y: float, T_diss: float) -> H2HeTable:
                   T=np.concatenate([T_mol, np.full(f.size, T_diss)]),
                   mu=np.concatenate([np.full(T_mol.size, mu_molecular(X, Y)), mu_plat]),
                   gamma1=np.concatenate([g_mol, g_plat]))
-    for a in list(arrays.values()) + [grid[k] for k in ("ln_T", "ln_N", "gamma2")]:
+    for a in list(arrays.values()) + [v for v in grid.values() if isinstance(v, np.ndarray)]:
         a.setflags(write=False)
     return H2HeTable(X=X, Y=Y, T_diss=T_diss, u_shift=u_shift, **arrays, **grid)
 

@@ -8,9 +8,11 @@ Two parts, split where the model's gas stops depending on density:
 - above it the gas is atomic and ionises by the Saha equation
   (parsph.physics.ionisation): ln T, ln N (N = 1/mu) and Gamma_1 on a grid
   uniform in ln rho and in ln w, w = u - u_shift the energy above the neutral
-  atoms at T = 0, read by bilinear interpolation. In ln w the neutral gas has
-  ln T = ln w - ln c_v exactly, so only ionisation bends the interpolated
-  surface.
+  atoms at T = 0, read linearly in ln rho and by cubic Hermite interpolation
+  in ln w, with the exact slopes d ln T / d ln w and d ln N / d ln w of the
+  model at the nodes (central differences for Gamma_1). In ln w the neutral
+  gas has ln T = ln w - ln c_v exactly, so only ionisation bends the
+  interpolated surface.
 
 A particle outside the 2D grid (rho outside [RHO_MIN, RHO_MAX] or T above
 about T_TOP) is not clamped: the kernel returns its index and the caller
@@ -29,7 +31,7 @@ from parsph.units import K_B, M_H
 
 RHO_MIN, RHO_MAX = 1.0e-18, 1.0e2     # g/cm^3, density range of the ionised part
 T_TOP = 1.0e8                          # K: the top of the grid is w of the fully ionised gas here
-W_NODES_PER_DECADE = 400               # P to 1.2e-3 at worst (ionisation onset at 1e-17 g/cm^3)
+W_NODES_PER_DECADE = 400               # P to 1e-4, T to 2e-4, Gamma_1 to 2.3e-3 at worst
 RHO_NODES_PER_DECADE = 10
 
 
@@ -46,7 +48,8 @@ class H2HeTable:
     """The tables of one (X, Y, T_diss), cgs. 1D part: nodes u (erg/g, non-
     decreasing; the plateau's first node repeats the last molecular one so
     that Gamma_1 jumps there), T (K), mu, gamma1. 2D part: ln_T, ln_N, gamma2
-    on nodes ln_rho0 + i d_ln_rho, ln_w0 + j d_ln_w with w = u - u_shift."""
+    and their slopes in ln w (slope_T, slope_N, slope_g) on the nodes
+    ln_rho0 + i d_ln_rho, ln_w0 + j d_ln_w, with w = u - u_shift."""
     u: np.ndarray
     T: np.ndarray
     mu: np.ndarray
@@ -62,6 +65,9 @@ class H2HeTable:
     ln_T: np.ndarray
     ln_N: np.ndarray
     gamma2: np.ndarray
+    slope_T: np.ndarray
+    slope_N: np.ndarray
+    slope_g: np.ndarray
 
     def lookup(self, rho_cgs, u_cgs) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """(T, mu, Gamma_1, index of the first particle off the tables or -1);
@@ -72,7 +78,8 @@ class H2HeTable:
         T, mu, g = np.empty(u.size), np.empty(u.size), np.empty(u.size)
         bad = lookup_kernel(rho, u, self.u, self.T, self.mu, self.gamma1, self.u_shift,
                             self.ln_rho0, self.d_ln_rho, self.ln_w0, self.d_ln_w,
-                            self.ln_T, self.ln_N, self.gamma2, T, mu, g)
+                            self.ln_T, self.ln_N, self.gamma2, self.slope_T, self.slope_N,
+                            self.slope_g, T, mu, g)
         return T, mu, g, bad
 
     def temperature(self, u_cgs, rho_cgs=np.nan) -> np.ndarray:
@@ -105,16 +112,27 @@ def ionised_grid(X: float, Y: float, T_diss: float) -> dict:
     nr = int(round(math.log10(RHO_MAX / RHO_MIN) * RHO_NODES_PER_DECADE)) + 1
     ln_rho = np.linspace(math.log(RHO_MIN), math.log(RHO_MAX), nr)
     ln_w = np.linspace(ln_w0, ln_w1, nw)
-    ln_T, ln_N, gamma = (np.empty((nr, nw)) for _ in range(3))
-    fill_table(ln_rho, ln_w, X, Y, T_diss, ln_T, ln_N, gamma)
+    ln_T, ln_N, gamma, s_T, s_N = (np.empty((nr, nw)) for _ in range(5))
+    fill_table(ln_rho, ln_w, X, Y, T_diss, ln_T, ln_N, gamma, s_T, s_N)
+    d_ln_w = float(ln_w[1] - ln_w[0])
+    # Gamma_1's slope would need third derivatives of the Saha state: differences do
+    s_g = np.gradient(gamma, d_ln_w, axis=1, edge_order=2)
     return dict(ln_rho0=float(ln_rho[0]), d_ln_rho=float(ln_rho[1] - ln_rho[0]),
-                ln_w0=float(ln_w[0]), d_ln_w=float(ln_w[1] - ln_w[0]),
-                ln_T=ln_T, ln_N=ln_N, gamma2=gamma)
+                ln_w0=float(ln_w[0]), d_ln_w=d_ln_w, ln_T=ln_T, ln_N=ln_N, gamma2=gamma,
+                slope_T=s_T, slope_N=s_N, slope_g=s_g)
+
+
+@njit(cache=True, inline="always")
+def _hermite(f, m, a, b, s, h00, h10, h01, h11):
+    """Linear in the rho index (weight s of row a + 1), cubic Hermite in the w index."""
+    lo = h00 * f[a, b] + h10 * m[a, b] + h01 * f[a, b + 1] + h11 * m[a, b + 1]
+    hi = h00 * f[a + 1, b] + h10 * m[a + 1, b] + h01 * f[a + 1, b + 1] + h11 * m[a + 1, b + 1]
+    return lo + s * (hi - lo)
 
 
 @njit(cache=True)
 def lookup_kernel(rho, u, u1, T1, mu1, g1, u_shift, lr0, dlr, lw0, dlw, lnT, lnN, g2,
-                  T, mu, gam):
+                  sT, sN, sg, T, mu, gam):
     """T, mu and Gamma_1 of every particle (cgs), each from its own (rho, u)
     only. Negative u counts as 0 (the cold gas). Returns the index of the first
     particle off the tables (its outputs NaN), or -1."""
@@ -153,11 +171,11 @@ def lookup_kernel(rho, u, u1, T1, mu1, g1, u_shift, lr0, dlr, lw0, dlw, lnT, lnN
         b = min(int(fw), nw - 2)
         s = fr - a
         t = fw - b
-        c00, c10, c01, c11 = (1.0 - s) * (1.0 - t), s * (1.0 - t), (1.0 - s) * t, s * t
-        T[i] = math.exp(c00 * lnT[a, b] + c10 * lnT[a + 1, b] + c01 * lnT[a, b + 1]
-                        + c11 * lnT[a + 1, b + 1])
-        mu[i] = math.exp(-(c00 * lnN[a, b] + c10 * lnN[a + 1, b] + c01 * lnN[a, b + 1]
-                           + c11 * lnN[a + 1, b + 1]))
-        gam[i] = (c00 * g2[a, b] + c10 * g2[a + 1, b] + c01 * g2[a, b + 1]
-                  + c11 * g2[a + 1, b + 1])
+        t2 = t * t
+        # Hermite basis; the slope terms carry the node spacing dlw
+        h00, h01 = 1.0 - t2 * (3.0 - 2.0 * t), t2 * (3.0 - 2.0 * t)
+        h10, h11 = dlw * t * (1.0 - t) * (1.0 - t), dlw * t2 * (t - 1.0)
+        T[i] = math.exp(_hermite(lnT, sT, a, b, s, h00, h10, h01, h11))
+        mu[i] = math.exp(-_hermite(lnN, sN, a, b, s, h00, h10, h01, h11))
+        gam[i] = _hermite(g2, sg, a, b, s, h00, h10, h01, h11)
     return bad

@@ -167,18 +167,22 @@ def solve_temperature(rho, w, X, Y, T_floor, T, z):
 
 
 @njit(cache=True)
-def fill_table(ln_rho, ln_w, X, Y, T_floor, ln_T, ln_N, gamma1):
-    """ln T, ln N and Gamma_1 at every (rho, w) node, along w at each rho with
-    the previous node's solution as the start of the next."""
+def fill_table(ln_rho, ln_w, X, Y, T_floor, ln_T, ln_N, gamma1, s_T, s_N):
+    """ln T, ln N and Gamma_1 at every (rho, w) node, and the slopes d ln T / d ln w
+    and d ln N / d ln w at constant rho (for Hermite interpolation in ln w), along
+    w at each rho with the previous node's solution as the start of the next."""
     for i in range(ln_rho.size):
         rho = math.exp(ln_rho[i])
         T, z = T_floor, 1.0
         for j in range(ln_w.size):
-            T, s = solve_temperature(rho, math.exp(ln_w[j]), X, Y, T_floor, T, z)
+            w = math.exp(ln_w[j])
+            T, s = solve_temperature(rho, w, X, Y, T_floor, T, z)
             z = s[0]
             ln_T[i, j] = math.log(T)
             ln_N[i, j] = math.log(s[1])
             gamma1[i, j] = s[4]
+            s_T[i, j] = w / s[5]                     # (d ln T / d ln w)_rho = w / (dw/dln T)
+            s_N[i, j] = (s[7] - 1.0) * s_T[i, j]     # d ln N / d ln T = chi_T - 1
 
 
 def ionised_state(rho, T, X: float, Y: float) -> dict[str, np.ndarray]:
