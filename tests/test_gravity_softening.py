@@ -102,3 +102,87 @@ def test_plummer_softened_tree_is_as_accurate_as_kernel_softening():
             assert np.max(np.abs(phi / phi_ref - 1)) < 1e-2
             errors.append(e_p)
         assert errors[1] < 5e-3 and errors[0] > errors[1] > errors[2], errors
+
+
+def gaussian_enclosed(r, h):
+    """Mass fraction of the truncated, renormalised Gaussian kernel of width h
+    inside r, by quadrature of the kernel as implemented."""
+    from scipy.integrate import quad
+
+    from parsph.kernels import GAUSSIAN, kernel_norm, kernel_w
+    if r >= 3 * h:
+        return 1.0
+    norm = kernel_norm(GAUSSIAN, 3)
+    return quad(lambda s: 4 * math.pi * s * s * kernel_w(s, h, 3, norm, GAUSSIAN), 0.0,
+                min(r, 3 * h), epsabs=0.0, epsrel=1e-13)[0]
+
+
+def gaussian_scene(method):
+    from parsph.scene import build_scene
+    return build_scene({
+        "run": {"name": "g", "t_end": 1.0, "snapshots": False}, "domain": {"dim": 3},
+        "initial": {"kind": "random_sphere", "n": 400, "seed": 3},
+        "hydro": {"kernel": "gaussian"}, "eos": {"kind": "isothermal"},
+        "gravity": {"softening": "kernel", "method": method}})
+
+
+def test_gaussian_kernel_softening_pulls_with_the_gaussian_mass():
+    """Gaussian kernel, kernel softening: each pair pulls with the mass of the
+    Gaussian of width h_ij = (h_i + h_j) / 2 (the density kernel) enclosed within
+    r_ij, G m M(<r) / r^2. Direct summation meets the reference to rounding (rms
+    2.8e-16 measured, bound 1e-12); before the fix it used the M4 law at the
+    Gaussian h, rms 6.8e-2. The tree meets it to its multipole error (measured
+    1.4e-5, bound 1e-3; before, 6.8e-2)."""
+    from mpi4py import MPI
+
+    from parsph.engine import Simulation
+    sims = {}
+    for method in ("direct", "tree"):
+        sim = Simulation(gaussian_scene(method), comm=MPI.COMM_SELF, quiet=True)
+        sim.sort_and_build()
+        sim.evaluate(sim.store["vel"], None)
+        sims[method] = sim
+    from scipy.special import gammainc
+    s = sims["direct"].store
+    pos, mass, h = s["pos"], s["mass"], s["h"]
+    d = pos[:, None, :] - pos[None, :, :]
+    r = np.sqrt(np.sum(d * d, axis=2)) + np.eye(s.n)
+    q2 = np.minimum((r / (0.5 * (h[:, None] + h[None, :]))) ** 2, 9.0)
+    # M(<r) of the truncated Gaussian, P(3/2, q^2) / P(3/2, 9) (the law's test below
+    # checks this against quadrature of the kernel)
+    pull = mass[None, :] * gammainc(1.5, q2) / gammainc(1.5, 9.0) / r**3 * (1 - np.eye(s.n))
+    ref = -np.einsum("ij,ijk->ik", pull, d)
+    e_direct = rms_error(s["agrav"], ref)
+    e_tree = rms_error(sims["tree"].store["agrav"], ref)
+    print(f"Gaussian kernel softening against the enclosed mass: direct {e_direct:.3e}, "
+          f"tree {e_tree:.3e}")
+    assert e_direct < 1e-12
+    assert e_tree < 1e-3
+
+
+def test_gaussian_softening_law_encloses_the_kernel_mass():
+    """The law of one unit Gaussian of width h: dphi/dr = M(<r) / r^2 for the mass
+    of the kernel as implemented (quadrature, rel 1e-10: the closed form is good to
+    2e-12 at q = 0.01 and the quadrature to 1e-13), Newtonian from 3h, continuous
+    where the series meets the closed form (q = 0.1) and at the cut, and the force
+    is the potential's derivative (central differences, rel 1e-7)."""
+    from parsph.physics.gravity import GAUSS_H, GAUSS_KERNEL, softened
+    h = 0.7
+    law = lambda r: softened(r, GAUSS_H * h, GAUSS_KERNEL, 0.0)  # noqa: E731
+    for q in (0.01, 0.05, 0.099, 0.101, 0.3, 1.0, 1.7, 2.5, 2.99):
+        r = q * h
+        assert law(r)[0] * r == pytest.approx(gaussian_enclosed(r, h) / r**2, rel=1e-10), q
+    for r in (3 * h, 3.5 * h, 10 * h):
+        assert law(r)[0] == pytest.approx(1 / r**3, rel=1e-14)
+        assert law(r)[1] == pytest.approx(-1 / r, rel=1e-14)
+    for r0 in (0.1 * h, 3 * h):
+        lo, hi = law(r0 * (1 - 1e-12)), law(r0 * (1 + 1e-12))
+        assert lo[0] == pytest.approx(hi[0], rel=1e-10) and lo[1] == pytest.approx(hi[1], rel=1e-10)
+    from scipy.special import gammainc
+    p9 = gammainc(1.5, 9.0)
+    fr0, phi0 = law(0.0)
+    assert fr0 == pytest.approx(4 / (3 * math.sqrt(math.pi) * p9 * h**3), rel=1e-14)
+    assert phi0 == pytest.approx(-2 * (1 - math.exp(-9)) / (math.sqrt(math.pi) * p9 * h), rel=1e-14)
+    for r in np.linspace(0.05, 3.3, 40) * h:
+        d = 1e-6 * h
+        assert law(r)[0] * r == pytest.approx((law(r + d)[1] - law(r - d)[1]) / (2 * d), rel=1e-7)

@@ -80,16 +80,17 @@ def rms_relative_error(a: np.ndarray, a_ref: np.ndarray) -> float:
 def force_error(sim, sample: int = 1000, seed: int = 1) -> float:
     """rms relative error of the gravitational accelerations of a random sample
     of particles against direct summation (collective: all ranks' particles)."""
-    from parsph.physics.gravity import SOFTENING_CODES, direct_gravity
+    from parsph.physics.gravity import direct_gravity
 
     s, g, dom = sim.store, sim.scene.gravity, sim.domain
-    hg = next(e for e in sim.effects if e.table == "gravity").grav_h(sim.ctx)
+    effect = next(e for e in sim.effects if e.table == "gravity")
+    hg = effect.grav_h(sim.ctx)
     pos, mass, hg, agrav = (dom.allgatherv(a) for a in (s["pos"], s["mass"], hg, s["agrav"]))
     n = mass.size
     idx = np.sort(np.random.default_rng(seed).choice(n, min(sample, n), replace=False))
     a = np.zeros((idx.size, 3))
     phi = np.zeros(idx.size)
-    direct_gravity(pos, mass, hg, idx, SOFTENING_CODES[g.softening], g.epsilon, g.G, a, phi)
+    direct_gravity(pos, mass, hg, idx, effect.soft, g.epsilon, g.G, a, phi)
     return rms_relative_error(agrav[idx], a)
 
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from parsph.effects import Effect
-from parsph.physics.gravity_laws import (KERNEL, NONE, PLUMMER, SOFTENING_CODES,  # noqa: F401
-                                         combine_children, combine_top, node_moments, softened)
+from parsph.physics.gravity_laws import (GAUSS_H, GAUSS_KERNEL, KERNEL, NONE, PLUMMER,  # noqa: F401
+                                         SOFTENING_CODES, combine_children, combine_top,
+                                         node_moments, softened, softening_code, walk_h)
 from parsph.physics.gravity_sums import (GEOMETRIC, RELATIVE, accepts,  # noqa: F401
                                          direct_gravity, multipoles_serve, tree_gravity,
                                          tree_gravity_threaded)
@@ -33,7 +34,9 @@ class SelfGravity(Effect):
         self.scene = scene
         self.p = p = scene.gravity
         self.name = f"gravity.{p.method}"
-        self.soft = SOFTENING_CODES[p.softening]
+        # kernel softening follows the density kernel: the Gaussian's own law
+        self.soft = softening_code(p.softening, scene.hydro.kernel if scene.hydro else "cubic")
+        self.kernel_softening = self.soft in (KERNEL, GAUSS_KERNEL)
         # block time steps: each particle's m v . a_grav at its last step boundary
         self.block = scene.integrator.block_levels > 0
         self.fields = ("phi", "agrav") + (("wgrav",) if self.block else ())
@@ -45,13 +48,18 @@ class SelfGravity(Effect):
     def stages(self):
         return {"gravity": self.gravity}
 
-    def grav_h(self, ctx) -> np.ndarray:
+    def kernel_h(self, ctx) -> np.ndarray:
+        """The softening kernel's h (zeros without kernel softening)."""
         p, s = self.p, ctx.store
-        if self.soft != KERNEL:
+        if not self.kernel_softening:
             return np.zeros(s.n)
         if p.h_grav == "constant":
             return np.full(s.n, p.h_const)
         return np.maximum(s["h"], p.h_floor) if p.h_floor > 0 else s["h"]
+
+    def grav_h(self, ctx) -> np.ndarray:
+        """The h of the walk and of the law ``self.soft`` (half the softening support)."""
+        return walk_h(self.kernel_h(ctx), self.soft)
 
     def gravity(self, ctx) -> None:
         p, s, own = self.p, ctx.store, ctx.own
@@ -86,7 +94,7 @@ class SelfGravity(Effect):
     def _walk(self, ctx, pos, mass, hg, aold, theta, crit, ag, phi, inter) -> None:
         p = self.p
         t = ctx.essential_tree(pos, mass, hg, aold, (theta, crit, p.alpha, p.G,
-                                                     self.soft == KERNEL))
+                                                     self.kernel_softening))
         n = pos.shape[0]
         groups = t.groups
         if ctx.active_mask is not None:  # block steps: walk only groups with active particles
@@ -111,8 +119,8 @@ class SelfGravity(Effect):
         s, own = ctx.store, ctx.own
         if self.soft == NONE:
             return None
-        eps = self.grav_h(ctx)[own] if self.soft == KERNEL else np.full(own.stop - own.start,
-                                                                        self.p.epsilon)
+        eps = self.kernel_h(ctx)[own] if self.kernel_softening else np.full(own.stop - own.start,
+                                                                            self.p.epsilon)
         a = np.sqrt(np.einsum("ij,ij->i", s["acc"][own], s["acc"][own]))
         with np.errstate(divide="ignore"):
             dt = np.where(a > 0, np.sqrt(eps / a), np.inf)

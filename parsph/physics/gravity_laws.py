@@ -17,6 +17,15 @@ Softening of the pull of j on i (G = 1 below; ``q = r / h``):
                    phi~'= 8/3 q - 3 q^2 + 6/5 q^3 - 1/6 q^4 - 1/(15 q^2)
       q >= 2:      phi~ = -1/q,  phi~' = 1/q^2
 
+  With the Gaussian kernel (internal code ``GAUSS_KERNEL``) j is the truncated,
+  renormalised Gaussian of the density, of width h_G; its support 3 h_G is
+  carried as the walk's h = 1.5 h_G (:data:`GAUSS_H`), so that the overlap reach
+  h_i + h_j and "Newtonian beyond 2h" hold as for M4. With q = r / h_G and
+  P9 = P(3/2, 9) = erf(3) - 6 e^-9 / sqrt(pi), for q < 3:
+
+      M(<r) = (erf(q) - 2 q e^(-q^2) / sqrt(pi)) / P9
+      dphi/dr = M(<r) / r^2,  phi = -M(<r) / r - 2 (e^(-q^2) - e^-9) / (sqrt(pi) P9 h_G)
+
 Tree nodes carry mass, centre of mass, the second moment P_ab = sum m 3 d_a d_b
 about it and their size (largest box side), combined bottom-up in a fixed order
 (:func:`node_moments`, and :func:`combine_top` for the distributed top tree).
@@ -30,8 +39,25 @@ import math
 import numpy as np
 from numba import njit
 
-NONE, PLUMMER, KERNEL = 0, 1, 2
+NONE, PLUMMER, KERNEL, GAUSS_KERNEL = 0, 1, 2, 3
 SOFTENING_CODES = {"none": NONE, "plummer": PLUMMER, "kernel": KERNEL}
+#: the walk's h per Gaussian h: half the Gaussian's support 3 h_G
+GAUSS_H = 1.5
+_P9 = math.erf(3.0) - 6.0 * math.exp(-9.0) / math.sqrt(math.pi)
+_E9 = math.exp(-9.0)
+
+
+def softening_code(softening: str, kernel: str) -> int:
+    """The law of ``gravity.softening`` for the density kernel ``hydro.kernel``."""
+    if softening == "kernel" and kernel == "gaussian":
+        return GAUSS_KERNEL
+    return SOFTENING_CODES[softening]
+
+
+def walk_h(h: np.ndarray, soft: int) -> np.ndarray:
+    """The gravitational h of the walk and the laws (half the softening support)
+    from the kernel's h."""
+    return GAUSS_H * h if soft == GAUSS_KERNEL else h
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -39,6 +65,8 @@ def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
     """(dphi/dr / r, phi) of a unit mass at distance r (h: the pair's h_ij)."""
     if soft == KERNEL:
         return _kernel_law(r * r, h)
+    if soft == GAUSS_KERNEL:
+        return _gauss_law(r, h / GAUSS_H)
     if soft == PLUMMER:
         s2 = r * r + eps * eps
         sinv = 1.0 / math.sqrt(s2)
@@ -70,6 +98,28 @@ def _kernel_law(r2: float, h: float) -> tuple[float, float]:
     fr = rinv * rinv * rinv if newton else (fr_in if q < 1.0 else fr_out)
     ph = -rinv if newton else (ph_in if q < 1.0 else ph_out)
     return fr, ph
+
+
+@njit(cache=True, inline="always")
+def _gauss_law(r: float, hg: float) -> tuple[float, float]:
+    """(dphi/dr / r, phi) of a unit truncated Gaussian of width hg (the closed forms
+    above)."""
+    q = r / hg
+    if q >= 3.0:
+        rinv = 1.0 / r
+        return rinv * rinv * rinv, -rinv
+    q2 = q * q
+    if q < 0.1:
+        # M / q^3 by its series (to 1e-16 here): the closed form cancels, losing
+        # digits as 1/q^2 (2e-12 of itself at q = 0.01)
+        mq3 = 1.0 / 3.0 - q2 * (0.2 - q2 * (1.0 / 14.0 - q2 * (1.0 / 54.0 - q2 * (
+            1.0 / 264.0 - q2 / 1560.0))))
+        mq3 *= 4.0 / (math.sqrt(math.pi) * _P9)
+    else:
+        mq3 = (math.erf(q) - 2.0 / math.sqrt(math.pi) * q * math.exp(-q2)) / (_P9 * q2 * q)
+    hinv = 1.0 / hg
+    return mq3 * hinv * hinv * hinv, -(mq3 * q2 + 2.0 * (math.exp(-q2) - _E9)
+                                       / (math.sqrt(math.pi) * _P9)) * hinv
 
 
 @njit(cache=True, inline="always")

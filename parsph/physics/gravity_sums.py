@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.physics.gravity_laws import (KERNEL, PLUMMER, kernel_pair_field, multipole_field,
-                                         pair_field)
+from parsph.physics.gravity_laws import (GAUSS_KERNEL, KERNEL, PLUMMER, kernel_pair_field,
+                                         multipole_field, pair_field)
 from parsph.tree.octree import box_dist2, boxes_dist2
 
 GEOMETRIC, RELATIVE = 0, 1
@@ -190,7 +190,7 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
                 glo[0, k] = min(glo[0, k], pos[i, k])
                 ghi[0, k] = max(ghi[0, k], pos[i, k])
         # with no kernel softening the h-boxes are the plain boxes: no overlap reach
-        reach = hgroup if soft == KERNEL else 0.0
+        reach = hgroup if soft == KERNEL or soft == GAUSS_KERNEL else 0.0
         nnod = 0
         npart = 0
         node = 0
