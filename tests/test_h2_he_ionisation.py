@@ -152,3 +152,14 @@ def test_off_the_tables_is_an_error_naming_the_particle(table):
     # 1e8 K itself is inside at every density
     h2_he.h2_he_state(np.array([1e-18, 1e2]), np.array([u_at(1e-18, 0.98e8),
                                                         u_at(1e2, 0.98e8)]), table)
+
+
+def test_a_crossover_where_saha_would_already_ionise_is_refused():
+    """The molecular and dissociating gas is neutral by assumption; at 3500 K and
+    1e-18 g/cm^3 Saha ionises 0.56% of the hydrogen (0.47% of all electrons free), so
+    such a T_diss is refused."""
+    from parsph.errors import SceneError
+
+    assert ionised_state(1e-18, 3500.0, X, Y)["x"] == pytest.approx(5.6e-3, rel=0.01)
+    with pytest.raises(SceneError, match=r"eos.T_diss = 3500 K: .* 0.0047 of the electrons"):
+        h2_he.h2_he_table(X, Y, 3500.0)

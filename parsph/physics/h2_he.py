@@ -1,4 +1,5 @@
-"""Hydrogen-helium gas: temperature and mean molecular weight from u.
+"""Hydrogen-helium gas: temperature, mean molecular weight and adiabatic
+exponent from u (and, once the gas ionises, from rho).
 
 The model of the source thesis chapter, with the heat capacities built from
 partition functions instead of a fit to measured data:
@@ -11,12 +12,16 @@ partition functions instead of a fit to measured data:
   c_vib is a harmonic oscillator, theta_vib = 6100 K. Helium atoms add 3/2 k.
 - at T_diss, 4.48 eV per molecule is absorbed at constant temperature; the
   dissociated fraction rises linearly with the energy supplied, so 1/mu rises
-  linearly from X/2 + Y/4 to X + Y/4 (gas kept neutral: no ionisation).
-- above T_diss the gas is atomic H and He, c_v = 3/2 k per atom.
+  linearly from X/2 + Y/4 to X + Y/4 (the gas is neutral up to here).
+- above T_diss the gas is atomic H and He, 3/2 k per particle, ionising by
+  the Saha equation (parsph.physics.ionisation): H+, He+, He++ and their
+  electrons, with the ionisation energies in u.
 
 Metals (1 - X - Y) carry mass but add no particles and no heat capacity.
-u(T) is integrated from T = 0 (no zero-point energy), inverted to tables
-T(u), mu(u) in cgs, built once per (X, Y, T_diss) and cached.
+u(T) is integrated from T = 0 (no zero-point energy) and inverted to tables in
+cgs (parsph.physics.h2_he_lookup), built once per (X, Y, T_diss) and cached.
+The sound speed is c = sqrt(Gamma_1 P / rho), Gamma_1 = (d ln P / d ln rho)
+along du = (P / rho^2) drho, the adiabat of SPH's energy equation.
 """
 from __future__ import annotations
 
@@ -24,9 +29,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from parsph.errors import SceneError
 from parsph.physics.h2_he_lookup import (RHO_MAX, RHO_MIN, T_TOP, H2HeTable, OutOfTableError,
                                          ionised_grid)
-from parsph.physics.ionisation import solve_temperature
+from parsph.physics.ionisation import ionised_state, solve_temperature
 from parsph.units import EV, K_B, M_H
 
 __all__ = ["H2HeTable", "OutOfTableError", "RHO_MAX", "RHO_MIN", "T_TOP", "h2_he_table",
@@ -118,8 +124,6 @@ def u_of_T(T: float, X: float, Y: float, T_diss: float, rho: float | None = None
     if T > T_diss:
         u += latent_heat(X) + cv_atomic(X, Y) * (T - T_diss)
         if rho is not None:  # the electrons' heat and the ionisation energy on top
-            from parsph.physics.ionisation import ionised_state
-
             u += float(ionised_state(rho, T, X, Y)["w"]) - cv_atomic(X, Y) * T
     return u
 
@@ -142,7 +146,13 @@ def h2_he_table(X: float, Y: float, T_diss: float) -> H2HeTable:
     """The lookup tables for one composition and crossover, built once per process
     (about a second: the ionised grid has 2e5 nodes)."""
     if not X + Y > 0.0:
-        raise ValueError("h2_he needs hydrogen or helium: X + Y > 0")
+        raise SceneError("eos.kind = 'h2_he' needs hydrogen or helium: X + Y > 0")
+    e = float(ionised_state(RHO_MIN, T_diss, X, Y)["e"]) / (X + 0.5 * Y)
+    if e > 1e-3:  # the gas at and below T_diss is neutral by assumption: keep it true
+        raise SceneError(f"eos.T_diss = {T_diss:g} K: Saha equilibrium would already have "
+                         f"{e:.2g} of the electrons free there at {RHO_MIN:g} g/cm^3, but the "
+                         "model keeps molecular and dissociating gas neutral; use T_diss "
+                         "<= 3200 K")
     decades = np.log10(T_diss / T_MIN)
     T_mol = np.concatenate([[0.0], np.logspace(0.0, np.log10(T_diss),
                                                int(decades * NODES_PER_DECADE) + 1)])
