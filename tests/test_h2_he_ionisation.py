@@ -163,3 +163,19 @@ def test_a_crossover_where_saha_would_already_ionise_is_refused():
     assert ionised_state(1e-18, 3500.0, X, Y)["x"] == pytest.approx(5.6e-3, rel=0.01)
     with pytest.raises(SceneError, match=r"eos.T_diss = 3500 K: .* 0.0047 of the electrons"):
         h2_he.h2_he_table(X, Y, 3500.0)
+
+
+def test_internal_energy_inverts_the_temperature(table):
+    """u(rho, T) for models given by T: the quadrature's u below T_diss, the Saha
+    state's above, and T(rho, u(rho, T)) = T."""
+    rng = np.random.default_rng(11)
+    rho = 10 ** rng.uniform(-18, 2, 300)
+    T = 10 ** rng.uniform(0, 7.9, 300)
+    u = h2_he.internal_energy_h2_he(rho, T, table)
+    for k in rng.integers(0, 300, 12):
+        ref = h2_he.u_of_T(T[k], X, Y, T_DISS, rho=rho[k] if T[k] > T_DISS else None)
+        assert u[k] == pytest.approx(ref, rel=1e-6)
+    back, _ = h2_he.temperature_h2_he(rho, u, table)
+    assert np.max(np.abs(back / T - 1)) < 3e-4
+    assert h2_he.internal_energy_h2_he(1.0, T_DISS, table) == pytest.approx(
+        h2_he.u_of_T(T_DISS, X, Y, T_DISS), rel=1e-12)

@@ -32,11 +32,11 @@ import numpy as np
 from parsph.errors import SceneError
 from parsph.physics.h2_he_lookup import (RHO_MAX, RHO_MIN, T_TOP, H2HeTable, OutOfTableError,
                                          ionised_grid)
-from parsph.physics.ionisation import ionised_state, solve_temperature
+from parsph.physics.ionisation import energy_above_atoms, ionised_state, solve_temperature
 from parsph.units import EV, K_B, M_H
 
 __all__ = ["H2HeTable", "OutOfTableError", "RHO_MAX", "RHO_MIN", "T_TOP", "h2_he_table",
-           "h2_he_state", "pressure_h2_he", "temperature_h2_he"]
+           "h2_he_state", "internal_energy_h2_he", "pressure_h2_he", "temperature_h2_he"]
 
 THETA_ROT = 85.4        # K, rotational temperature of H2
 THETA_VIB = 6100.0      # K, vibrational temperature of H2
@@ -216,6 +216,24 @@ def temperature_h2_he(rho: np.ndarray, u: np.ndarray, table: H2HeTable, *,
     T, mu, _, _ = h2_he_state(np.asarray(rho) * rho_to_cgs, np.asarray(u) * u_to_cgs,
                               table, ids)
     return T, mu
+
+
+def internal_energy_h2_he(rho: np.ndarray, T: np.ndarray, table: H2HeTable, *,
+                          u_to_cgs: float = 1.0, rho_to_cgs: float = 1.0) -> np.ndarray:
+    """u at (rho, T), the inverse of temperature_h2_he (for models given by T):
+    from the molecular nodes up to T_diss (T = T_diss: the start of the plateau,
+    whose every u has that T), from the Saha state above."""
+    rho_c, T = np.broadcast_arrays(np.asarray(rho, dtype=float) * rho_to_cgs,
+                                   np.asarray(T, dtype=float))
+    n_mol = int(np.argmax(table.T == table.T_diss)) + 1     # nodes up to the first at T_diss
+    u = np.interp(T, table.T[:n_mol], table.u[:n_mol])
+    hot = T > table.T_diss
+    if hot.any():
+        w = np.empty(int(hot.sum()))
+        energy_above_atoms(np.ascontiguousarray(rho_c[hot]), np.ascontiguousarray(T[hot]),
+                           table.X, table.Y, w)
+        u[hot] = table.u_shift + w
+    return u / u_to_cgs
 
 
 def _off_table_message(rho: float, u: float, table: H2HeTable, index: int,

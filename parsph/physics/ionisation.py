@@ -185,6 +185,14 @@ def fill_table(ln_rho, ln_w, X, Y, T_floor, ln_T, ln_N, gamma1, s_T, s_N):
             s_N[i, j] = (s[7] - 1.0) * s_T[i, j]     # d ln N / d ln T = chi_T - 1
 
 
+@njit(cache=True)
+def energy_above_atoms(rho, T, X, Y, out):
+    """w at every (rho[i], T[i]); each from the same start, so that a value does not
+    depend on its neighbours in the array."""
+    for i in range(rho.size):
+        out[i] = thermo(rho[i], T[i], X, Y, 1.0)[2]
+
+
 def ionised_state(rho, T, X: float, Y: float) -> dict[str, np.ndarray]:
     """The Saha state at arrays (rho, T) in cgs: keys e, N, w, prho, gamma1, w_T,
     w_rho, chi_T, chi_rho, x, y1, y2 (w_T = dw/dln T at rho, w_rho = dw/dln rho at T)."""
