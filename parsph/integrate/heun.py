@@ -6,7 +6,9 @@ The difference y_{n+1} - y* estimates the local error of the Euler step; the
 step is accepted when err = max_i max(|dx_i|/h_i, |dv_i| dt/h_i, |du_i|/u_i)
 <= tolerance, and the next step is dt (tolerance/err)^(1/2) * 0.9, at most
 twice the last and never above the stability (Courant, force) limits.
-A rejected step restores the state and retries with a shorter dt.
+A rejected step restores every field the predictor's evaluation overwrote (the
+Courant limit of the retry reads cs and mu_max, the relative opening criterion
+|a_grav|) and retries with a shorter dt, as if the predictor had not been taken.
 ``step(run, dt)`` receives the run's :class:`parsph.engine.views.Stepping` face.
 """
 from __future__ import annotations
@@ -27,8 +29,8 @@ class Heun:
 
     def step(self, run, dt: float) -> tuple[bool, float]:
         s = run.store
-        keep = ["pos", "vel", "acc", "h"] + (["u", "du"] if self.energy else [])
-        saved = {k: s[k].copy() for k in keep}
+        # all but this step's own scratch: the evaluation writes most fields
+        saved = {k: s[k].copy() for k in s.names if k not in self.fields}
         x0, v0, a0 = saved["pos"], saved["vel"], saved["acc"]
         with run.timers("integrate"):
             s["pos"] = x0 + dt * v0
