@@ -98,8 +98,8 @@ def test_T_and_P_keep_rising_with_u(table, rho):
 def test_reproduces_the_neutral_tables_where_ionisation_is_negligible(table):
     """Above T_diss the old tables had T = T_diss + (u - u_end) / c_v,atomic, mu = 1.299.
     Wherever Saha leaves x < 1e-9 (T <= 3000 K from 1.4e-8 g/cm^3, <= 4000 K from
-    1e-2, <= 5000 K from 40), so that the ionisation energy is below 1e-7 of u, the new tables give the
-    same T and mu to 1e-7."""
+    1e-2, <= 5000 K from 40), so that the ionisation energy is below 1e-7 of u,
+    the new tables give the same T and mu to 1e-7."""
     cv = h2_he.cv_atomic(X, Y)
     n = 0
     for rho in 10.0 ** np.arange(-18, 2.5, 0.5):

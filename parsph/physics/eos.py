@@ -111,7 +111,7 @@ class EquationOfState(Effect):
     def energies(self, ctx) -> dict:
         s, own, p = ctx.store, ctx.own, self.p
         m = s["mass"][own]
-        if p.kind in ("ideal", "h2_he"):  # h2_he: u includes the latent heat absorbed
+        if p.kind in ("ideal", "h2_he"):  # h2_he: u holds the dissociation and ionisation energy
             return {"thermal": float(np.sum(m * s["u"][own]))}
         if p.kind == "polytropic" and p.gamma > 1.0:
             return {"thermal": float(np.sum(m * s["P"][own] / ((p.gamma - 1.0) * s["rho"][own])))}
