@@ -47,9 +47,10 @@ class OutOfTableError(RuntimeError):
 class H2HeTable:
     """The tables of one (X, Y, T_diss), cgs. 1D part: nodes u (erg/g, non-
     decreasing; the plateau's first node repeats the last molecular one so
-    that Gamma_1 jumps there), T (K), mu, gamma1. 2D part: ln_T, ln_N, gamma2
-    and their slopes in ln w (slope_T, slope_N, slope_g) on the nodes
-    ln_rho0 + i d_ln_rho, ln_w0 + j d_ln_w, with w = u - u_shift."""
+    that Gamma_1 jumps there), T (K), mu, gamma1. 2D part: ``grid[i, j]`` holds
+    ln T, its slope in ln w, ln N, its slope, Gamma_1, its slope at the node
+    ln_rho0 + i d_ln_rho, ln_w0 + j d_ln_w, with w = u - u_shift (one node's six
+    values side by side: a lookup touches two cache lines per row, not twelve)."""
     u: np.ndarray
     T: np.ndarray
     mu: np.ndarray
@@ -62,12 +63,19 @@ class H2HeTable:
     d_ln_rho: float
     ln_w0: float
     d_ln_w: float
-    ln_T: np.ndarray
-    ln_N: np.ndarray
-    gamma2: np.ndarray
-    slope_T: np.ndarray
-    slope_N: np.ndarray
-    slope_g: np.ndarray
+    grid: np.ndarray
+
+    @property
+    def ln_T(self) -> np.ndarray:
+        return self.grid[:, :, 0]
+
+    @property
+    def ln_N(self) -> np.ndarray:
+        return self.grid[:, :, 2]
+
+    @property
+    def gamma2(self) -> np.ndarray:
+        return self.grid[:, :, 4]
 
     def lookup(self, rho_cgs, u_cgs) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """(T, mu, Gamma_1, index of the first particle off the tables or -1);
@@ -78,8 +86,7 @@ class H2HeTable:
         T, mu, g = np.empty(u.size), np.empty(u.size), np.empty(u.size)
         bad = lookup_kernel(rho, u, self.u, self.T, self.mu, self.gamma1, self.u_shift,
                             self.ln_rho0, self.d_ln_rho, self.ln_w0, self.d_ln_w,
-                            self.ln_T, self.ln_N, self.gamma2, self.slope_T, self.slope_N,
-                            self.slope_g, T, mu, g)
+                            self.grid, T, mu, g)
         return T, mu, g, bad
 
     def temperature(self, u_cgs, rho_cgs=np.nan) -> np.ndarray:
@@ -118,26 +125,27 @@ def ionised_grid(X: float, Y: float, T_diss: float) -> dict:
     # Gamma_1's slope would need third derivatives of the Saha state: differences do
     s_g = np.gradient(gamma, d_ln_w, axis=1, edge_order=2)
     return dict(ln_rho0=float(ln_rho[0]), d_ln_rho=float(ln_rho[1] - ln_rho[0]),
-                ln_w0=float(ln_w[0]), d_ln_w=d_ln_w, ln_T=ln_T, ln_N=ln_N, gamma2=gamma,
-                slope_T=s_T, slope_N=s_N, slope_g=s_g)
+                ln_w0=float(ln_w[0]), d_ln_w=d_ln_w,
+                grid=np.ascontiguousarray(np.stack([ln_T, s_T, ln_N, s_N, gamma, s_g], axis=2)))
 
 
 @njit(cache=True, inline="always")
-def _hermite(f, m, a, b, s, h00, h10, h01, h11):
-    """Linear in the rho index (weight s of row a + 1), cubic Hermite in the w index."""
-    lo = h00 * f[a, b] + h10 * m[a, b] + h01 * f[a, b + 1] + h11 * m[a, b + 1]
-    hi = h00 * f[a + 1, b] + h10 * m[a + 1, b] + h01 * f[a + 1, b + 1] + h11 * m[a + 1, b + 1]
+def _hermite(g, k, a, b, s, h00, h10, h01, h11):
+    """Quantity k of the grid (slope k + 1): linear in the rho index (weight s of
+    row a + 1), cubic Hermite in the w index."""
+    lo = h00 * g[a, b, k] + h10 * g[a, b, k + 1] + h01 * g[a, b + 1, k] + h11 * g[a, b + 1, k + 1]
+    hi = (h00 * g[a + 1, b, k] + h10 * g[a + 1, b, k + 1] + h01 * g[a + 1, b + 1, k]
+          + h11 * g[a + 1, b + 1, k + 1])
     return lo + s * (hi - lo)
 
 
 @njit(cache=True)
-def lookup_kernel(rho, u, u1, T1, mu1, g1, u_shift, lr0, dlr, lw0, dlw, lnT, lnN, g2,
-                  sT, sN, sg, T, mu, gam):
+def lookup_kernel(rho, u, u1, T1, mu1, g1, u_shift, lr0, dlr, lw0, dlw, grid, T, mu, gam):
     """T, mu and Gamma_1 of every particle (cgs), each from its own (rho, u)
     only. Negative u counts as 0 (the cold gas). Returns the index of the first
     particle off the tables (its outputs NaN), or -1."""
     n1 = u1.size
-    nr, nw = lnT.shape
+    nr, nw = grid.shape[0], grid.shape[1]
     bad = -1
     for i in range(u.size):
         ui = u[i]
@@ -175,7 +183,7 @@ def lookup_kernel(rho, u, u1, T1, mu1, g1, u_shift, lr0, dlr, lw0, dlw, lnT, lnN
         # Hermite basis; the slope terms carry the node spacing dlw
         h00, h01 = 1.0 - t2 * (3.0 - 2.0 * t), t2 * (3.0 - 2.0 * t)
         h10, h11 = dlw * t * (1.0 - t) * (1.0 - t), dlw * t2 * (t - 1.0)
-        T[i] = math.exp(_hermite(lnT, sT, a, b, s, h00, h10, h01, h11))
-        mu[i] = math.exp(-_hermite(lnN, sN, a, b, s, h00, h10, h01, h11))
-        gam[i] = _hermite(g2, sg, a, b, s, h00, h10, h01, h11)
+        T[i] = math.exp(_hermite(grid, 0, a, b, s, h00, h10, h01, h11))
+        mu[i] = math.exp(-_hermite(grid, 2, a, b, s, h00, h10, h01, h11))
+        gam[i] = _hermite(grid, 4, a, b, s, h00, h10, h01, h11)
     return bad
