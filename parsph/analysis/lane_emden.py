@@ -54,11 +54,8 @@ class LaneEmden:
 
 
 @lru_cache(maxsize=16)
-def solve(n: float, points: int = 4001, xi_max: float | None = None) -> LaneEmden:
-    """theta, theta' on a grid from 0 to the first zero, or to ``xi_max`` (which
-    n >= 5, with no zero, needs; then ``xi1`` is just the end of the grid)."""
-    if n >= 5 and xi_max is None:
-        raise ValueError("polytropes with n >= 5 have infinite radius: give xi_max")
+def _integrate(n: float, end: float):
+    """The dense solution from the series start to the first zero (or ``end``)."""
     x0 = 1e-6  # series: theta = 1 - x^2/6 + n x^4/120
     y0 = [1.0 - x0**2 / 6.0 + n * x0**4 / 120.0, -x0 / 3.0 + n * x0**3 / 30.0]
 
@@ -71,9 +68,18 @@ def solve(n: float, points: int = 4001, xi_max: float | None = None) -> LaneEmde
 
     surface.terminal = True
     surface.direction = -1
+    return x0, solve_ivp(rhs, (x0, end), y0, events=surface, rtol=1e-12, atol=1e-14,
+                         dense_output=True, method="DOP853")
+
+
+@lru_cache(maxsize=16)
+def solve(n: float, points: int = 4001, xi_max: float | None = None) -> LaneEmden:
+    """theta, theta' on a grid from 0 to the first zero, or to ``xi_max`` (which
+    n >= 5, with no zero, needs; then ``xi1`` is just the end of the grid)."""
+    if n >= 5 and xi_max is None:
+        raise ValueError("polytropes with n >= 5 have infinite radius: give xi_max")
     end = 50.0 if xi_max is None else xi_max
-    sol = solve_ivp(rhs, (x0, end), y0, events=surface, rtol=1e-12, atol=1e-14,
-                    dense_output=True, method="DOP853")
+    x0, sol = _integrate(n, end)
     zero = sol.t_events[0].size > 0
     if not zero and xi_max is None:
         raise ValueError(f"theta has no zero below xi = {end:g} for n = {n:g}")
@@ -85,3 +91,12 @@ def solve(n: float, points: int = 4001, xi_max: float | None = None) -> LaneEmde
     if zero:
         theta[-1] = 0.0
     return LaneEmden(n, xi, theta, dtheta)
+
+
+def theta_at(n: float, xi: np.ndarray) -> np.ndarray:
+    """theta(xi) for 0 <= xi <= xi1 from the integration's dense output, not the grid
+    (no interpolation error: a reference for other solvers)."""
+    x0, sol = _integrate(n, 50.0)
+    xi = np.asarray(xi, dtype=float)
+    series = 1.0 - xi**2 / 6.0 + n * xi**4 / 120.0
+    return np.where(xi < x0, series, sol.sol(np.clip(xi, x0, sol.t[-1]))[0])
