@@ -14,7 +14,7 @@ MPIFLAGS ?= --oversubscribe --mca rmaps_base_oversubscribe 1
 TEST_TIMEOUT ?= 2400
 MPI_TEST_TIMEOUT ?= 900
 
-.PHONY: setup run test test-serial test-mpi warmup bench clean
+.PHONY: setup run test test-serial test-mpi test-slurm slurm-packages warmup bench clean
 
 setup:
 	@bash tools/setup.sh
@@ -25,7 +25,14 @@ warmup: setup
 run: setup warmup
 	$(MPIRUN) $(MPIFLAGS) -n $(NP) $(VENV)/bin/parsph run $(SCENE) --out runs/$(or $(SCENE),default) --overwrite
 
-test: setup warmup test-serial test-mpi
+test: setup warmup slurm-packages test-serial test-mpi
+
+# Debian's Slurm for tests/test_slurm.py (root and apt only; the test is skipped otherwise)
+slurm-packages:
+	@bash tools/slurm_packages.sh
+
+test-slurm: setup warmup slurm-packages
+	timeout $(TEST_TIMEOUT) $(PY) -m pytest -q -s tests/test_slurm.py
 
 test-serial:
 	timeout $(TEST_TIMEOUT) $(PY) -m pytest -q

@@ -50,3 +50,40 @@ def run(tmp_path):
     def _run(name, sets=(), comm=None):
         return run_scene(name, list(sets), tmp_path, comm)
     return _run
+
+
+@pytest.fixture(scope="session")
+def checkout_numba_cache(tmp_path_factory) -> Path:
+    """A NUMBA_CACHE_DIR that is the checkout's own warm kernel cache (the __pycache__
+    folders `make warmup` filled), so that job-script tests give their jobs a shared,
+    pre-warmed cache instead of compiling afresh in every job."""
+    import os
+    import shutil
+
+    from parsph import numba_cache
+
+    root = tmp_path_factory.mktemp("numba-checkout")
+    folders = sorted({p.parent for p in numba_cache.sources()})
+    for f, link in zip(folders, _cache_dirs_under(root, folders)):
+        (f / "__pycache__").mkdir(exist_ok=True)
+        link.symlink_to(f / "__pycache__", target_is_directory=True)
+    stamp = numba_cache.PACKAGE / "__pycache__" / numba_cache.STAMP
+    if stamp.exists():
+        shutil.copy(stamp, root / numba_cache.STAMP)
+    return root
+
+
+def _cache_dirs_under(root: Path, folders: list) -> list:
+    import os
+
+    from parsph import numba_cache
+
+    saved = os.environ.get("NUMBA_CACHE_DIR")
+    os.environ["NUMBA_CACHE_DIR"] = str(root)
+    try:
+        return numba_cache.cache_dirs()
+    finally:
+        if saved is None:
+            del os.environ["NUMBA_CACHE_DIR"]
+        else:
+            os.environ["NUMBA_CACHE_DIR"] = saved

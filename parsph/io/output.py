@@ -90,7 +90,8 @@ class RunOutput:
         if problem:
             raise RunError(problem)
         p = run.pipeline()
-        self.log(f"parsph: scene '{run.scene.run.name}', {run.store.n} particles, "
+        n_total = int(run.domain.sum(run.store.n))  # collective: every rank is here
+        self.log(f"parsph: scene '{run.scene.run.name}', {n_total} particles, "
                  f"{run.domain.size} rank(s), dim {run.scene.domain.dim}, output in {self.dir}")
         self.log("  effects: " + ", ".join(p["effects"]) + f"; integrator {p['integrator']}")
         rp = run.scene.run
