@@ -148,6 +148,9 @@ class Simulation(ClockFace):
         for e in self.effects:
             e.start(self.ctx)
         self.output.start(first_eval_seconds=wall)
+        # non-finite initial conditions stop here: a first step would drift them into
+        # the neighbour search, which never settles on NaN positions
+        self.check_finite()
         return wall
 
     def step(self) -> float:

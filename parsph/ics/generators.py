@@ -25,13 +25,21 @@ def lattice(n_per_axis: tuple[int, int, int], lo, spacing) -> np.ndarray:
     """Cell-centred cubic lattice of n_x * n_y * n_z points (x fastest varying last)."""
     total = int(np.prod([max(n, 1) for n in n_per_axis], dtype=object))
     if total > MAX_LATTICE:
-        raise SceneError(f"a lattice of {' x '.join(str(max(n, 1)) for n in n_per_axis)} = "
-                         f"{total:.3g} particles is beyond one machine's memory (initial.n "
+        raise SceneError(f"a lattice of {' x '.join(_count(max(n, 1)) for n in n_per_axis)} = "
+                         f"{_count(total)} particles is beyond one machine's memory (initial.n "
                          "counts points per axis for lattice scenes)")
     axes = [lo[k] + (np.arange(max(n_per_axis[k], 1)) + 0.5) * spacing[k]
             if n_per_axis[k] > 0 else np.zeros(1) for k in range(3)]
     grid = np.meshgrid(*axes, indexing="ij")
     return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def _count(n: int) -> str:
+    """A particle count for a message: exact when short; beyond a float's range
+    (a box of width 1e300) by its leading digit and its number of digits."""
+    if n < 10**6:
+        return str(n)
+    return f"{n:.3g}" if n < 10**300 else f"~{str(n)[0]}e{len(str(n)) - 1}"
 
 
 def _cross_section(scene, dx: float, label: str) -> tuple[int, int]:
@@ -148,8 +156,10 @@ class Sedov:
                            for k in range(3)])
         mass = np.full(pos.shape[0], p.rho * dx**d.dim)
         r = np.linalg.norm(pos - centre, axis=1)
-        hk = p.h_inject * dx
-        w = kernel_w_array(r, hk, d.dim, kernel_norm(CUBIC, d.dim), CUBIC) * mass
+        # the kernel's shape at r / h: its 1 / h^dim cancels below and, for a wide
+        # kernel (h_inject ~ 1e100), would underflow to zero weights everywhere
+        w = kernel_w_array(r / (p.h_inject * dx), 1.0, d.dim, kernel_norm(CUBIC, d.dim),
+                           CUBIC) * mass
         u = np.full(pos.shape[0], p.u_ambient)
         u += p.energy * w / (w.sum() * mass)
         return {"pos": pos, "vel": np.zeros_like(pos), "mass": mass, "u": u}

@@ -30,7 +30,7 @@ def build_scene(raw: dict) -> Scene:
         raise SceneError("[initial] with a 'kind' key is required: "
                          "one of " + ", ".join(sorted(GENERATORS)))
     kind = initial["kind"]
-    if kind not in GENERATORS:
+    if not isinstance(kind, str) or kind not in GENERATORS:
         raise SceneError(f"initial.kind = {kind!r}: allowed one of "
                          + ", ".join(repr(k) for k in sorted(GENERATORS)))
     ic_params = build_params("initial", GENERATORS[kind].Params, initial, skip=("kind",))
@@ -91,6 +91,9 @@ def _check_units_and_eos(s: Scene) -> None:
     e = s.eos
     if e is None:
         return
+    if e.kind == "ideal" and e.gamma <= 1.0:
+        raise SceneError(f"eos.gamma = {e.gamma:g}: kind = 'ideal' needs gamma > 1 "
+                         "(u = P / ((gamma - 1) rho))")
     if e.kind == "h2_he":
         if not units.physical:
             raise SceneError("eos.kind = 'h2_he' needs physical units: set [units] mass and "

@@ -37,7 +37,9 @@ def _coerce(where: str, value: Any, tp) -> Any:
             try:
                 return _coerce(where, value, alt)
             except SceneError as exc:
-                errors.append(str(exc).split(": ", 1)[-1])
+                # the alternative's complaint without its "where = value: " (the value's
+                # repr may hold ": " itself)
+                errors.append(str(exc).removeprefix(f"{where} = {value!r}: "))
         raise SceneError(f"{where} = {value!r}: " + " or ".join(errors))
     if origin is tuple:
         args = typing.get_args(tp)
