@@ -53,8 +53,10 @@ S_START = 1e-9
 #: 1e-10 in M and R at 4)
 SUBSTEPS = 4
 #: the adiabat's tolerance (adaptive RK45: a tabulated EOS is only piecewise smooth,
-#: and a fifth-order method steps over its nodes' kinks at a fraction of DOP853's cost)
-ADIABAT_RTOL = 1e-10
+#: and a fifth-order method steps over its nodes' kinks at a fraction of DOP853's cost;
+#: the h2_he adiabats keep noise of ~3e-8 from the tables' seams at 1e-10 too, at twice
+#: the cost)
+ADIABAT_RTOL = 1e-9
 #: what an EOS raises beyond its tables (the adiabat ends there)
 OFF_TABLE = (RuntimeError, ValueError, FloatingPointError)
 

@@ -32,7 +32,7 @@ from parsph.analysis.hydrostatic import (DEPTH, OFF_TABLE, Adiabat, NoModel, Pre
 #: would chase
 MASS_TOL, RADIUS_TOL = 1e-7, 2e-7
 #: most steps of a root search, and its largest step in a logarithm
-MAX_SHOTS, MAX_STEP = 60, 1.0
+MAX_SHOTS, MAX_STEP = 60, 3.0
 
 
 def u_at(f: Callable[[float], float], target: float, u0: float) -> float:

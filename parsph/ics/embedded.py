@@ -19,8 +19,11 @@ star or touching its particles.
 Equal masses within each component: M / n for the star, rho_medium times the
 shell volume over n_medium for the medium: the medium's particles are 3e-4
 times as heavy as the star's at the defaults (2.5e-3 with 2,000 of them).
-The star's particles come first (IDs 0 .. n - 1); everything starts at rest, the star with the u of its (relaxed) hydrostatic profile, the medium
-with one uniform u.
+The star's particles come first (IDs 0 .. n - 1); everything starts at rest, the star
+with the u of its (relaxed) hydrostatic profile, the medium with one uniform u (with an
+energy equation; a barotropic or isothermal medium has the EOS's P(rho)). The star is a
+Lane-Emden polytrope with an ideal gas, or the hydrostatic model of its EOS
+(:mod:`parsph.ics.star_model`).
 
 Defaults. u_medium = 0.75 G M / R: measured over 3 dynamical times with
 2,000 + 2,000 particles, the density of the medium within 0.45 R of the gap
@@ -61,15 +64,17 @@ class EmbeddedPolytrope:
     a pressure scale height of R / 2 at the star's surface) keeps the medium
     next to the star near its density for several dynamical times: a cooler
     medium falls onto the star, a hotter one drains away (measurements in
-    :mod:`parsph.ics.embedded`)."""
+    :mod:`parsph.ics.embedded`). With another EOS than an ideal gas the star
+    is its EOS's hydrostatic model (:mod:`parsph.ics.star_model`), and a medium
+    without energy equation has the EOS's P(rho)."""
 
     kind = "embedded_polytrope"
 
     @dataclass(frozen=True)
     class Params:
         n: int = param(2000, "particles of the star", min=10)
-        index: float = param(1.5, "polytropic index of the star", min=0.0, min_exclusive=True,
-                              max=4.9)
+        index: float = param(1.5, "polytropic index of the star (ideal and polytropic EOS)",
+                              min=0.0, min_exclusive=True, max=4.9)
         mass: float = param(1.0, "mass M of the star", unit="mass", min=0.0,
                             min_exclusive=True)
         radius: float = param(1.0, "radius R of the star", unit="length", min=0.0,
@@ -90,8 +95,9 @@ class EmbeddedPolytrope:
                               "particle spacing of the default star's outer layers)", min=50)
         u_medium: float = param(0.75, "specific internal energy of the medium, in units of "
                                 "G M / R (the default keeps the medium next to the star "
-                                "near its density for several dynamical times)", min=0.0,
-                                min_exclusive=True)
+                                "near its density for several dynamical times); unused by an "
+                                "EOS without energy equation (barotropic, isothermal, "
+                                "polytropic)", min=0.0, min_exclusive=True)
 
     @staticmethod
     def requirements(p: "EmbeddedPolytrope.Params", scene) -> list:
@@ -115,16 +121,17 @@ class EmbeddedPolytrope:
         volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_gap**3)
         pos = shell_from_glass(p.n_medium, r_gap, r_out, p.seed + 1)
         medium = {"pos": pos, "vel": np.zeros_like(pos),
-                  "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium),
-                  "u": np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)}
+                  "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium)}
+        if scene.energy_equation:  # without one the medium's pressure is the EOS's P(rho)
+            medium["u"] = np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)
         return {k: np.concatenate([star[k], medium[k]]) for k in star}
 
 
 def _check_scene(scene) -> None:
     _require_gravity(scene, EmbeddedPolytrope.kind)
-    if scene.eos is None or scene.eos.kind != "ideal":
-        raise SceneError(f"initial.kind = '{EmbeddedPolytrope.kind}' needs [eos] kind = "
-                         "'ideal': the star and the medium carry their own u")
+    if scene.eos is None:
+        raise SceneError(f"initial.kind = '{EmbeddedPolytrope.kind}' needs [hydro] and an "
+                         "[eos]")
 
 
 def _star_params(p: "EmbeddedPolytrope.Params") -> Polytrope.Params:

@@ -1,7 +1,9 @@
-"""Two-body encounter: two relaxed polytropes on a chosen Kepler orbit.
+"""Two-body encounter: two relaxed stars on a chosen Kepler orbit.
 
-Body 1 (the star) and body 2 (the protoplanet) are polytropes made and
-relaxed in isolation (:func:`parsph.ics.gravitating.polytrope_body`), then
+Body 1 (the star) and body 2 (the protoplanet) are made and relaxed in
+isolation (:func:`parsph.ics.gravitating.polytrope_body`: Lane-Emden
+polytropes with an ideal gas, the hydrostatic models of the EOS with h2_he,
+a barotrope or an isothermal gas, :mod:`parsph.ics.star_model`), then
 placed as two point masses M = m_1 + m_2 would be on the relative orbit of
 pericentre q and eccentricity e, at separation d_0 and approaching:
 
@@ -52,8 +54,9 @@ def time_to_pericentre(q: float, e: float, d0: float, GM: float) -> float:
 
 
 class Encounter:
-    """Two relaxed polytropes (a star and a protoplanet) approaching on a Kepler
-    orbit of chosen pericentre and eccentricity: the capture encounter."""
+    """Two relaxed stars (a star and a protoplanet; polytropes with an ideal gas,
+    the hydrostatic models of any other EOS) approaching on a Kepler orbit of
+    chosen pericentre and eccentricity: the capture encounter."""
 
     kind = "encounter"
 
@@ -63,14 +66,14 @@ class Encounter:
         mass_1: float = param(1.0, "mass of body 1", unit="mass", min=0.0, min_exclusive=True)
         radius_1: float = param(1.0, "radius of body 1", unit="length", min=0.0,
                                 min_exclusive=True)
-        index_1: float = param(1.5, "polytropic index of body 1", min=0.0, min_exclusive=True,
-                              max=4.9)
+        index_1: float = param(1.5, "polytropic index of body 1 (ideal and polytropic EOS)",
+                              min=0.0, min_exclusive=True, max=4.9)
         n_2: int = param(1000, "particles of body 2 (the protoplanet)", min=10)
         mass_2: float = param(0.001, "mass of body 2", unit="mass", min=0.0, min_exclusive=True)
         radius_2: float = param(0.1, "radius of body 2", unit="length", min=0.0,
                                 min_exclusive=True)
-        index_2: float = param(1.5, "polytropic index of body 2", min=0.0, min_exclusive=True,
-                              max=4.9)
+        index_2: float = param(1.5, "polytropic index of body 2 (ideal and polytropic EOS)",
+                              min=0.0, min_exclusive=True, max=4.9)
         pericentre: float = param(2.0, "pericentre distance q of the point-mass orbit",
                                   unit="length", min=0.0, min_exclusive=True)
         eccentricity: float = param(1.0, "eccentricity e (< 1 bound, 1 parabolic, > 1 "

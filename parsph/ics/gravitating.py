@@ -15,6 +15,7 @@ import numpy as np
 from parsph.errors import SceneError
 from parsph.ics.glass import GlassRequest, glass
 from parsph.ics.relax import RelaxedStarRequest, relaxation_scene, relaxed_polytrope
+from parsph.ics.star_model import read_model, star_request
 from parsph.params import param
 
 
@@ -153,22 +154,30 @@ def _isotropic(rng, n: int) -> np.ndarray:
 
 
 class Polytrope:
-    """A static polytrope of index n (Lane-Emden), mass M and radius R, made by
-    stretching a lattice or glass ball (equal masses), optionally relaxed with
-    damping before t = 0 (:mod:`parsph.ics.relax`). With an ideal gas, u makes
-    P = K rho^(1 + 1/n) for any gamma (the star is hydrostatic; it is adiabatic
-    throughout only for gamma = 1 + 1/n); with eos.kind = 'polytropic' the EOS
-    itself must be that P(rho)."""
+    """A static star of mass M and radius R, made by stretching a lattice or glass
+    ball (equal masses), optionally relaxed with damping before t = 0
+    (:mod:`parsph.ics.relax`). With an ideal gas it is the polytrope of index n
+    (Lane-Emden) and u makes P = K rho^(1 + 1/n) for any gamma (the star is
+    hydrostatic; it is adiabatic throughout only for gamma = 1 + 1/n); with
+    eos.kind = 'polytropic' the EOS itself must be that P(rho). With 'h2_he' it
+    is the isentropic star of M and R (or M and a central temperature) solved
+    with the EOS, u on its adiabat; with 'barotropic' or 'isothermal' the
+    hydrostatic sphere of mass M within R (:mod:`parsph.ics.star_model`)."""
 
     kind = "polytrope"
 
     @dataclass(frozen=True)
     class Params:
         n: int = param(5000, "number of particles", min=10)
-        index: float = param(1.5, "polytropic index", min=0.0, min_exclusive=True,
+        index: float = param(1.5, "polytropic index (ideal and polytropic EOS; the other EOS "
+                              "set the structure themselves)", min=0.0, min_exclusive=True,
                               max=4.9)
         mass: float = param(1.0, "total mass M", unit="mass", min=0.0, min_exclusive=True)
         radius: float = param(1.0, "radius R", unit="length", min=0.0, min_exclusive=True)
+        central_temperature: float = param(0.0, "h2_he: the central temperature of the "
+                                           "isentropic star, whose radius then follows (and "
+                                           "initial.radius is unused); 0: the star of radius "
+                                           "R", unit="K", min=0.0)
         seed: int = param(1, "seed of the random lattice orientation (or glass)", min=0)
         base: str = param("lattice", "the uniform ball that is stretched: a randomly rotated "
                           "cubic lattice, or a cut from a relaxed glass (no lattice axes)",
@@ -190,8 +199,9 @@ class Polytrope:
         _require_gravity(scene, "polytrope")
         out = polytrope_body(p, scene)
         if p.breathe:
-            v_unit = math.sqrt(scene.gravity.G * p.mass / p.radius)
-            out["vel"] = out["pos"] * (p.breathe * v_unit / p.radius)
+            radius = star_radius(p, scene)
+            v_unit = math.sqrt(scene.gravity.G * p.mass / radius)
+            out["vel"] = out["pos"] * (p.breathe * v_unit / radius)
         return out
 
 
@@ -199,18 +209,48 @@ class Polytrope:
 BODY_KEYS = ("n", "index", "mass", "radius", "seed", "base")
 
 
-def relaxation_request(p: "Polytrope.Params", scene, K: float) -> RelaxedStarRequest:
-    """The stored star that the relaxation of this polytrope (``p.relax > 0``) makes."""
-    t_dyn = math.sqrt(p.radius**3 / (scene.gravity.G * p.mass))
+def relaxation_request(p: "Polytrope.Params", scene, K: float | None = None,
+                       radius: float | None = None) -> RelaxedStarRequest:
+    """The stored star that the relaxation of this star (``p.relax > 0``) makes: a
+    polytrope of constant K relaxes with P = K rho^(1 + 1/n), any other star with
+    the scene's own EOS (radius: the star's, if it is not ``p.radius``)."""
+    radius = p.radius if radius is None else radius
+    t_dyn = math.sqrt(radius**3 / (scene.gravity.G * p.mass))
     body = {k: getattr(p, k) for k in BODY_KEYS}
-    raw = relaxation_scene(scene.source, body, K, p.index, p.relax * t_dyn)
+    if K is not None:
+        eos = {"kind": "polytropic", "K": K, "gamma": 1.0 + 1.0 / p.index}
+    else:
+        eos = dict(scene.source["eos"])
+        if p.central_temperature > 0.0:
+            body["central_temperature"] = p.central_temperature
+    raw = relaxation_scene(scene.source, body, eos, p.relax * t_dyn)
     return RelaxedStarRequest.of(raw, p.damping * t_dyn)
+
+
+def _star_request(p: "Polytrope.Params", scene):
+    return star_request(scene, p.mass, p.radius, p.central_temperature)
+
+
+def star_radius(p: "Polytrope.Params", scene) -> float:
+    """The star's radius: R, or its model's at a central temperature."""
+    req = _star_request(p, scene)
+    return read_model(req).radius if req is not None and req.radius == 0.0 else p.radius
 
 
 def body_requirements(p: "Polytrope.Params", scene) -> list:
     """The stored inputs of :func:`polytrope_body`: the relaxed star (whose own
-    relaxation needs the ball's glass), or the glass of an unrelaxed glass ball."""
+    relaxation needs the ball's glass), or the glass of an unrelaxed glass ball;
+    first the star's model where the EOS is not an ideal gas or a polytrope (a
+    relaxation whose duration follows from the model's radius is named only once
+    the model is stored)."""
     _require_gravity(scene, "polytrope")
+    model = _star_request(p, scene)
+    if model is not None:
+        if p.relax <= 0:
+            return [model] + ball_requirements(p.base, p.n, p.seed)
+        if model.radius == 0.0 and not model.path.exists():
+            return [model]
+        return [model, relaxation_request(p, scene, radius=star_radius(p, scene))]
     if p.relax > 0:
         from parsph.analysis.lane_emden import solve
 
@@ -220,10 +260,13 @@ def body_requirements(p: "Polytrope.Params", scene) -> list:
 
 
 def polytrope_body(p: "Polytrope.Params", scene) -> dict:
-    """pos, vel (at rest), mass and (with an energy equation) u of one polytrope
-    centred on the origin, relaxed if ``p.relax > 0``."""
+    """pos, vel (at rest), mass and (with an energy equation) u of one star centred
+    on the origin, relaxed if ``p.relax > 0``: a Lane-Emden polytrope, or the
+    star's stored model (:func:`model_body`)."""
     from parsph.analysis.lane_emden import solve
 
+    if _star_request(p, scene) is not None:
+        return model_body(p, scene)
     le = solve(p.index)
     alpha, rho_c, K = le.scaled(p.mass, p.radius, scene.gravity.G)
     _check_polytrope_eos(scene, K, p.index)
@@ -241,6 +284,23 @@ def polytrope_body(p: "Polytrope.Params", scene) -> dict:
     return out
 
 
+def model_body(p: "Polytrope.Params", scene) -> dict:
+    """A star from its hydrostatic model: the ball stretched to the model's M(<r)
+    (or the relaxed star), u on the model's adiabat at the model's density at each
+    particle's radius (or at the relaxed SPH density, as for a polytrope)."""
+    model = read_model(_star_request(p, scene))
+    if p.relax > 0:
+        star = relaxed_polytrope(relaxation_request(p, scene, radius=star_radius(p, scene)))
+        pos, rho = star["pos"], star["rho"]
+    else:
+        pos = stretch(ball(p.base, p.n, p.seed), model.radius_of_fraction)
+        rho = model.rho_at(np.linalg.norm(pos, axis=1))
+    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n)}
+    if scene.energy_equation:
+        out["u"] = model.u_of_rho(rho)
+    return out
+
+
 def _check_polytrope_eos(scene, K: float, index: float) -> None:
     kind = scene.eos.kind if scene.eos is not None else None
     if kind == "ideal":
@@ -252,5 +312,6 @@ def _check_polytrope_eos(scene, K: float, index: float) -> None:
                              f"'polytropic' needs eos.K = {K!r} and eos.gamma = {gamma!r} "
                              "(or use eos.kind = 'ideal')")
         return
-    raise SceneError("initial.kind = 'polytrope' needs [eos] kind = 'ideal' (or 'polytropic' "
-                     "with the star's K and gamma = 1 + 1/index)")
+    raise SceneError("a star (initial.kind = 'polytrope', 'encounter', 'embedded_polytrope') "
+                     "needs an [eos]: 'ideal', 'polytropic' (with the star's K and gamma = "
+                     "1 + 1/index), 'h2_he', 'barotropic' or 'isothermal'")

@@ -1,5 +1,5 @@
-"""The stored relaxed stars: what relaxes one polytrope, where the result is
-kept, and reading and writing it.
+"""The stored relaxed stars: what relaxes one star, where the result is kept,
+and reading and writing it.
 
 A stretched ball follows the Lane-Emden density only on average: the SPH
 density of its particles is noisy and, near the surface and the centre, off
@@ -17,10 +17,17 @@ engine). The relaxed positions start the run at rest, with
 u_i = K rho_i^(1/n) / (gamma - 1) from the relaxed SPH densities rho_i, so
 that P_i = K rho_i^(1 + 1/n) is exactly the pressure the star settled with.
 
+A star of another EOS (a hydrostatic model, :mod:`parsph.ics.star_model`)
+relaxes with the run's own [eos]: a barotrope is its own adiabat; the h2_he
+gas follows its energy equation (the damped motions heat it a little), and
+the run starts from u_i on the model's adiabat at the relaxed rho_i, the
+model's entropy, as a polytrope's does.
+
 The relaxed star is stored (``$PARSPH_CACHE/relaxed`` or
 ``~/.cache/parsph/relaxed``), one HDF5 file per relaxation scene (a hash of
-its tables and t_damp), and reused bit for bit: every rank of a job and every
-later run reads the same particles, so results do not depend on the rank count.
+its tables, its EOS among them, and t_damp), and reused bit for bit: every
+rank of a job and every later run reads the same particles, so results do not
+depend on the rank count.
 """
 from __future__ import annotations
 
@@ -37,17 +44,17 @@ import numpy as np
 from parsph.ics.glass import cache_root, missing
 
 #: tables of the run that shape the equilibrium (the rest -- run, output,
-#: checkpoint, eos -- is replaced or irrelevant)
+#: checkpoint, eos -- is replaced or irrelevant; units stay, for an EOS in cgs)
 KEPT_TABLES = ("domain", "hydro", "viscosity", "gravity", "units", "integrator")
 
 
-def relaxation_scene(source: dict, initial: dict, K: float, n_index: float,
-                     t_relax: float) -> dict:
-    """The raw scene that relaxes one polytrope: the run's hydro, viscosity and
-    gravity, a barotropic EOS with the Lane-Emden K, the unrelaxed polytrope."""
+def relaxation_scene(source: dict, initial: dict, eos: dict, t_relax: float) -> dict:
+    """The raw scene that relaxes one star: the run's hydro, viscosity and gravity,
+    the EOS it relaxes with (a polytrope: the barotropic P = K rho^(1 + 1/n) of its
+    Lane-Emden K; any other star: the run's own [eos]), the unrelaxed star."""
     raw = {t: copy.deepcopy(source[t]) for t in KEPT_TABLES if t in source}
     raw["run"] = {"name": "relax", "t_end": t_relax, "snapshots": False, "output_every": 0}
-    raw["eos"] = {"kind": "polytropic", "K": K, "gamma": 1.0 + 1.0 / n_index}
+    raw["eos"] = copy.deepcopy(eos)
     raw["initial"] = dict(initial, kind="polytrope", relax=0.0)
     raw.setdefault("domain", {}).pop("rebalance", None)
     # the damping acts on synchronised velocities after each step: global steps
@@ -56,9 +63,16 @@ def relaxation_scene(source: dict, initial: dict, K: float, n_index: float,
 
 
 def relaxed_path(raw: dict, t_damp: float) -> Path:
+    """One file per relaxation scene (its EOS included) and damping time."""
     text = json.dumps({"scene": raw, "t_damp": t_damp}, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    return cache_root() / "relaxed" / f"polytrope_{raw['initial'].get('n', 'n')}_{digest}.h5"
+    return cache_root() / "relaxed" / f"{_kind(raw)}_{raw['initial'].get('n', 'n')}_{digest}.h5"
+
+
+def _kind(raw: dict) -> str:
+    """'polytrope' (relaxed with its own P = K rho^gamma), or 'star_<eos kind>'."""
+    kind = raw.get("eos", {}).get("kind", "ideal")
+    return "polytrope" if kind == "polytropic" else f"star_{kind}"
 
 
 @dataclass(frozen=True)
@@ -83,7 +97,8 @@ class RelaxedStarRequest:
 
     def describe(self) -> str:
         raw = self.raw
-        return (f"a relaxed polytrope of {raw['initial'].get('n', '?')} particles "
+        what = "polytrope" if _kind(raw) == "polytrope" else f"{raw['eos']['kind']} star"
+        return (f"a relaxed {what} of {raw['initial'].get('n', '?')} particles "
                 f"(t_relax {raw['run']['t_end']:.4g}, damping time {self.t_damp:.4g})")
 
 

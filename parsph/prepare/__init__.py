@@ -1,5 +1,6 @@
 """Work above the engine that makes initial conditions needing a run of their
-own: stored glasses and relaxed stars.
+own: stored glasses and relaxed stars (and the hydrostatic models of stars,
+which need the run's EOS).
 
 A generator names what it reads (``parsph.ics.requirements(scene)``);
 :func:`prepare` makes each missing input once per job, collectively on the
@@ -17,14 +18,17 @@ from parsph.errors import ParsphError, RunError
 from parsph.ics import requirements
 from parsph.ics.glass import GlassRequest
 from parsph.ics.relax import RelaxedStarRequest
+from parsph.ics.star_model import StarModelRequest
 from parsph.parallel import Domain
 from parsph.prepare.glass import glass_scene, make_glass
-from parsph.prepare.star import make_star
+from parsph.prepare.star import make_model, make_star
 
 #: per request kind: the raw scene whose run makes it (its own requirements are
-#: made first) and the collective maker
+#: made first; a star's model has the scene of its EOS, with none) and the
+#: collective maker
 MAKERS = {GlassRequest: (lambda r: glass_scene(r.n, r.n_neigh, r.seed), make_glass),
-          RelaxedStarRequest: (lambda r: r.raw, make_star)}
+          RelaxedStarRequest: (lambda r: r.raw, make_star),
+          StarModelRequest: (lambda r: r.raw, make_model)}
 
 #: rounds of requirements per scene: an input may be named only once another is
 #: stored (the medium's glass around an embedded star is sized by the star)

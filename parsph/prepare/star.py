@@ -1,14 +1,20 @@
-"""Relaxing a polytrope before t = 0 (see :mod:`parsph.ics.relax` for why):
+"""Stars before t = 0. Relaxing one (see :mod:`parsph.ics.relax` for why):
 the relaxation scene evolved on the job's ranks with every velocity damped,
 v <- v exp(-dt / t_damp), after each step, then one more force evaluation
-for the SPH densities of the final positions. Rank 0 stores the star."""
+for the SPH densities of the final positions. Solving the hydrostatic model
+of a star whose EOS is not an ideal gas or a polytrope
+(:mod:`parsph.ics.star_model`) with the run's own EOS effect. Rank 0 stores
+either."""
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
+from parsph.errors import SceneError
 from parsph.ics.relax import RelaxedStarRequest, write_relaxed
+from parsph.ics.star_model import ISENTROPIC_KINDS, StarModelRequest, write_model
 from parsph.parallel import Domain
 from parsph.prepare.collective import Progress, by_id, say, scratch_folder, store_once
 
@@ -85,7 +91,7 @@ def run_relaxation(raw: dict, t_damp: float, comm=None) -> dict | None:
         loop_seconds = progress.elapsed
         # one more force evaluation: the densities of the final positions
         sim.sort_and_build()
-        sim.evaluate(sim.store["vel"], None)
+        sim.evaluate(sim.store["vel"], sim.store["u"] if "u" in sim.store else None)
         out = by_id(sim, ("pos", "rho"))
     if out is None:
         return None
@@ -106,3 +112,79 @@ def make_star(req: RelaxedStarRequest, comm=None) -> None:
         say(domain, f"relaxed in {progress.elapsed:.1f} s ({out['loop_seconds']:.1f} s in "
                     f"{out['steps']} steps): "
                     f"E_kin/|E_grav| {hist[:, 1].max():.2e} at most, {hist[-1, 1]:.2e} at the end")
+
+
+def eos_functions(scene) -> tuple[Callable, Callable | None]:
+    """``pressure(rho, u) -> (P, c)`` as the run's EOS effect computes them (its own
+    pressure stage on a store of these states: the EOS of the model is the run's,
+    whatever its tables), and ``temperature(rho, u) -> T`` in K for the h2_he gas
+    (None for the others)."""
+    from parsph.engine.context import ForceContext
+    from parsph.particles import ParticleStore
+    from parsph.physics.eos import EquationOfState
+    from parsph.physics.h2_he import temperature_h2_he
+
+    effect, contexts = EquationOfState(scene), {}
+
+    def pressure(rho, u):
+        n = np.size(rho)
+        if n not in contexts:  # one store per size: the ODEs call it with one state at a time
+            arrays = {k: np.zeros(n) for k in ("rho", "u", "P", "cs", "prho2")}
+            store = ParticleStore.from_arrays(dict(arrays, id=np.arange(n, dtype=np.int64)))
+            contexts[n] = ForceContext(store=store, domain=None, period=None, lo=0, hi=n,
+                                       u=store["u"])
+        ctx = contexts[n]
+        ctx.store["rho"] = rho
+        ctx.store["u"] = u
+        effect.pressure(ctx)
+        return ctx.store["P"].copy(), ctx.store["cs"].copy()
+
+    if scene.eos.kind != "h2_he":
+        return pressure, None
+    return pressure, lambda rho, u: temperature_h2_he(
+        rho, u, effect.lookup, u_to_cgs=effect.u_to_cgs, rho_to_cgs=effect.rho_to_cgs)[0]
+
+
+def solve_model(req: StarModelRequest):
+    """The model and its temperature profile (None for a barotrope); a SceneError
+    if there is none."""
+    from parsph.analysis.hydrostatic import NoModel
+    from parsph.analysis.star_shooting import bounded_star, isentropic_star, star_at_temperature
+    from parsph.scene import build_scene
+
+    pressure, temperature = eos_functions(build_scene(req.raw))
+    try:
+        if req.raw["eos"]["kind"] not in ISENTROPIC_KINDS:
+            model = bounded_star(pressure, req.mass, req.radius, req.G)
+        elif req.radius > 0.0:
+            model = isentropic_star(pressure, req.mass, req.radius, req.G)
+        else:
+            model = star_at_temperature(pressure, temperature, req.mass,
+                                        req.central_temperature, req.G)
+    except NoModel as exc:
+        raise SceneError(f"initial: {exc}") from None
+    T = temperature(model.rho, model.u) if temperature is not None else None
+    return model, T
+
+
+def make_model(req: StarModelRequest, comm=None) -> None:
+    """Solve the requested model on rank 0 and store it once (a model that cannot
+    be made is the same SceneError on every rank)."""
+    domain = Domain(comm)
+    say(domain, f"solving {req.describe()}; stored in {req.path.parent} for the next runs ...")
+    progress = Progress(domain)
+    result = error = None
+    if domain.is_root:
+        try:
+            result = solve_model(req)
+        except SceneError as exc:
+            error = str(exc)
+    error = domain.bcast(error)
+    if error:
+        raise SceneError(error)
+    store_once(domain, req.path, lambda: write_model(req, *result))
+    if result is not None:
+        model, T = result
+        hot = f", central temperature {T[0]:.5g} K" if T is not None else ""
+        say(domain, f"solved in {progress.elapsed:.1f} s: radius {model.radius:.6g}, central "
+                    f"density {model.rho_c:.6g}{hot}")

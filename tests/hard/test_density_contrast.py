@@ -118,9 +118,13 @@ def test_dense_polytrope_in_diffuse_medium(tmp_path):
 
 @pytest.mark.parametrize("change, message", [
     (lambda raw: raw.pop("gravity"), "needs a [gravity] table"),
-    (lambda raw: raw.update(eos={"kind": "isothermal", "cs": 1.0}), "needs [eos] kind = 'ideal'"),
+    # another EOS is a star of its own hydrostatic model, which preparation solves
+    (lambda raw: raw.update(eos={"kind": "isothermal", "cs": 1.0}),
+     "a hydrostatic model of a star of mass 1 and radius 1 with eos.kind = 'isothermal', "
+     "which is not prepared yet"),
 ])
-def test_needs_gravity_and_ideal_gas(change, message):
+def test_needs_gravity_and_a_model_of_another_eos(change, message, tmp_path, monkeypatch):
+    monkeypatch.setenv("PARSPH_CACHE", str(tmp_path))
     from parsph.errors import SceneError
     from parsph.ics.embedded import EmbeddedPolytrope
 
