@@ -202,10 +202,10 @@ def _rhs(coef, xk, i, x, q, w, G):
 @njit(cache=True)
 def structure_kernel(coef, xk, i0, xc, G, bound2, end):
     """Classical RK4 outward in x = ln rho from the centre x_c (series start at
-    x_c - S_START), one step per spline piece (the steps end on the nodes, so each
-    sees one cubic), to ``end`` or until r^2 passes bound2 > 0, where the step is
-    cut to the crossing (cubic Hermite of q). Returns x, q, w at the centre and
-    after each step, and their count."""
+    x_c - S_START), SUBSTEPS steps per spline piece (the pieces end on the nodes,
+    so each step sees one cubic), to ``end`` or until r^2 passes bound2 > 0, where
+    the step is cut to the crossing (cubic Hermite of q). Returns x, q, w at the
+    centre and at each node, and their count."""
     n_max = i0 + 3
     x, q, w = np.empty(n_max), np.empty(n_max), np.empty(n_max)
     x[0], q[0], w[0] = xc, 0.0, 0.0

@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from parsph.analysis.hydrostatic import StarModel
 from parsph.errors import SceneError
 from parsph.ics.relax import RelaxedStarRequest, write_relaxed
 from parsph.ics.star_model import ISENTROPIC_KINDS, StarModelRequest, write_model
@@ -145,7 +146,7 @@ def eos_functions(scene) -> tuple[Callable, Callable | None]:
         rho, u, effect.lookup, u_to_cgs=effect.u_to_cgs, rho_to_cgs=effect.rho_to_cgs)[0]
 
 
-def solve_model(req: StarModelRequest):
+def solve_model(req: StarModelRequest) -> tuple[StarModel, np.ndarray | None]:
     """The model and its temperature profile (None for a barotrope); a SceneError
     if there is none."""
     from parsph.analysis.hydrostatic import NoModel
