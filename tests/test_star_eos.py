@@ -170,5 +170,6 @@ def test_no_hydrostatic_star_is_one_clear_error(cache):
     scene = load_scene("polytrope", BAROTROPE + SMALL + ["initial.mass=1.0",
                                                          "initial.radius=3342.29"])
     with pytest.raises(SceneError, match=r"no hydrostatic sphere of mass 1 within radius "
-                                         r"3342.29: the most this EOS holds there is 0.32"):
+                                         r"3342.29: the most this EOS holds there is 0.32"
+                                         r".*: change initial.mass or initial.radius"):
         prepare(scene, MPI.COMM_SELF)

@@ -163,7 +163,8 @@ def solve_model(req: StarModelRequest) -> tuple[StarModel, np.ndarray | None]:
             model = star_at_temperature(pressure, temperature, req.mass,
                                         req.central_temperature, req.G)
     except NoModel as exc:
-        raise SceneError(f"initial: {exc}") from None
+        size = "radius" if req.radius > 0.0 else "central_temperature"
+        raise SceneError(f"{exc}: change initial.mass or initial.{size} (or the [eos])") from None
     T = temperature(model.rho, model.u) if temperature is not None else None
     return model, T
 
