@@ -55,7 +55,7 @@ def iterative_h(pos, targets, h_old, n_neigh, dim, tree, period, h_factor: float
 def _iterate(h_old, counts, n_neigh, dim):
     out = np.empty(h_old.size)
     for t in range(h_old.size):
-        # an empty kernel doubles h (the formula's limit is infinite growth)
+        # an empty kernel takes ratio 2, so h grows by 1.5 (the formula's limit is infinite growth)
         ratio = 2.0 if counts[t] == 0 else (n_neigh / counts[t]) ** (1.0 / dim)
         out[t] = h_old[t] * 0.5 * (1.0 + min(ratio, 3.0))
     return out
