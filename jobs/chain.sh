@@ -79,7 +79,9 @@ next_job() {  # a warning came: the next job goes on from the newest checkpoint
     say "submitting the next job"
     "$RESUBMIT"
   else
-    say "stopped at a checkpoint; run the job again to continue"
+    local newest
+    newest=$(ls -1 "$OUT"/checkpoint_*.h5 2>/dev/null | tail -n 1 || true)
+    say "stopped (newest checkpoint: ${newest:-none yet}); run the job again to continue"
   fi
   exit 0
 }
