@@ -127,6 +127,7 @@ def slurm_next(fields: dict[str, str], job_id: str, lead: int,
               ("MailType", "--mail-type"), ("WorkDir", "--chdir"))
     for key, opt in simple:
         value = f.get(key, "")
+        # a job asked for by nodes alone reports one task: do not pin it to one
         if value not in _NULL and not (key == "NumTasks" and value == "1" and
                                        f.get("NumNodes") not in _NULL):
             args.append(f"{opt}={value}")

@@ -11,7 +11,6 @@ The scenarios run side by side on the one node:
 """
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
