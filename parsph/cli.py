@@ -83,16 +83,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="study", help="output folder (default study/)")
     sub.add_parser("warmup", help="compile and cache the numba kernels")
     p = sub.add_parser("plot", help="figures from snapshots and run folders (PNG)")
-    p.add_argument("what", choices=["energies", "column", "slice", "profile"],
+    p.add_argument("what", choices=["energies", "column", "slice", "temperature", "molecular",
+                                    "profile"],
                    help="energies: energy history of a run folder; column: column density, "
-                        "slice: density slice, profile: profiles against the exact solution "
-                        "(of a snapshot)")
+                        "slice: density slice, temperature and molecular: the gas's "
+                        "temperature and fraction of hydrogen in H2, mass-weighted along the "
+                        "line of sight (eos.kind = 'h2_he'), profile: profiles against the "
+                        "exact solution (of a snapshot)")
     p.add_argument("source", nargs="+", help="a run folder (energies) or a snapshot file; "
-                   "column and slice take several snapshots: one panel each, shared extent "
+                   "the images take several snapshots: one panel each, shared extent "
                    "and colour scale")
     p.add_argument("--out", default=None, help="PNG file (default beside the source)")
     p.add_argument("--extent", type=float, nargs=4, default=None,
-                   metavar=("X0", "X1", "Y0", "Y1"), help="image window (column, slice)")
+                   metavar=("X0", "X1", "Y0", "Y1"), help="image window (the images)")
     p.add_argument("--axis", default="z", choices=["x", "y", "z"], help="line of sight")
     p.add_argument("--at", type=float, default=0.0, help="slice position along the axis")
     p.add_argument("--npix", type=int, default=400, help="pixels across the image")
@@ -139,7 +142,7 @@ def _dispatch(args, comm) -> int:
         if comm.Get_rank() == 0:
             srcs = [Path(x) for x in args.source]
             src = srcs[0]
-            if len(srcs) > 1 and args.what not in ("column", "slice"):
+            if len(srcs) > 1 and args.what in ("energies", "profile"):
                 raise ParsphError(f"'parsph plot {args.what}' takes one source, not {len(srcs)}")
             if len(srcs) > 1:
                 out = plots.plot_panels(srcs, args.out or src.with_name(f"panels_{args.what}.png"),

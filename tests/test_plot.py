@@ -67,3 +67,50 @@ def test_panels_share_window_and_scale():
          "SmoothingLength": np.full(pos.shape[0], 1.3 / 12), "dim": 3}
     img, ext, kind, _ = _image(d, "column", 2, 0.0, 64, (-0.3, 0.3, -0.3, 0.3))
     assert kind == "column" and ext[0] == -0.3 and img.shape == (64, 64)
+
+
+def test_render_weighted_mean():
+    """With values, every pixel holds their mass-weighted mean: a constant stays
+    that constant, a field uniform in the line of sight shows through
+    unchanged, and a pixel no particle reaches is NaN."""
+    g = (np.arange(16) + 0.5) / 16 - 0.5
+    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    m, h = np.full(pos.shape[0], 1 / pos.shape[0]), np.full(pos.shape[0], 1.3 / 16)
+    inner = (-0.3, 0.3, -0.3, 0.3)
+    const, _ = render(pos, m, h, "column", npix=40, extent=inner, values=np.full(m.size, 7.5))
+    assert np.allclose(const, 7.5, rtol=1e-12)
+    layered, _ = render(pos, m, h, "column", npix=40, extent=inner, values=1.0 + pos[:, 0])
+    xc = -0.3 + (np.arange(40) + 0.5) * 0.6 / 40
+    assert np.allclose(layered[20], 1.0 + xc, atol=0.01)  # the kernel smooths x by < h/8
+    far, _ = render(pos, m, h, "column", npix=20, extent=(2.0, 3.0, 2.0, 3.0),
+                    values=np.ones(m.size))
+    assert np.isnan(far).all()
+
+
+def test_gas_state_h2_he():
+    """Temperature and molecular fraction from a snapshot's rho and u in code
+    units: the EOS's own inverse gives back T, the fraction is 1 below the
+    plateau, 1/2 half-way across it and 0 above it."""
+    from parsph.analysis.gas import gas_state
+    from parsph.errors import ParsphError
+    from parsph.physics.h2_he import h2_he_table, internal_energy_h2_he
+    from parsph.scene.build import build_scene
+    from parsph.units import Units
+
+    source = {"units": {"mass": "msun", "length": "au"},
+              "eos": {"kind": "h2_he", "X": 0.7, "Y": 0.28, "T_diss": 2000.0},
+              "initial": {"kind": "polytrope"}, "hydro": {}}
+    units = Units.from_scene(build_scene(source).units)
+    u_cgs, rho_cgs = units.energy_per_mass_cgs, units.mass_g / units.length_cm**3
+    tab = h2_he_table(0.7, 0.28, 2000.0)
+    rho = np.full(4, 1e-6) / rho_cgs
+    T = np.array([300.0, 1500.0, 2000.0, 1e4])
+    u = internal_energy_h2_he(rho, T, tab, u_to_cgs=u_cgs, rho_to_cgs=rho_cgs)
+    plateau = tab.u[tab.T == 2000.0]
+    u[2] = 0.5 * (plateau[0] + plateau[-1]) / u_cgs
+    s = gas_state(rho, u, source)
+    assert s["temperature"] == pytest.approx(T, rel=1e-6)
+    assert s["molecular"] == pytest.approx([1.0, 1.0, 0.5, 0.0], abs=1e-9)
+    with pytest.raises(ParsphError, match="need eos.kind = 'h2_he'"):
+        gas_state(rho, u, {"eos": {"kind": "ideal"}, "initial": {"kind": "polytrope"},
+                           "hydro": {}})

@@ -1,10 +1,21 @@
 """Measures of a two-body encounter from its snapshots (particle IDs below
-n_1 are body 1, the rest body 2; see :mod:`parsph.ics.encounter`)."""
+n_1 are body 1, the rest body 2; see :mod:`parsph.ics.encounter`).
+
+    python -m parsph.analysis.encounter runs/capture_h2he
+
+prints, for every snapshot of a run folder, the core separation, the
+protoplanet's spin, its mass beyond two radii, its self-bound mass and, with
+``eos.kind = "h2_he"``, the fraction of its hydrogen still molecular and its
+hottest gas: what the protoplanet keeps."""
 from __future__ import annotations
 
+import argparse
+import json
+import sys
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from parsph.io.snapshot import read_snapshot
 
@@ -44,3 +55,128 @@ def encounter_track(snapshots: list[str | Path], n_1: int, radius_1: float,
         c2, _, s2, out2 = body_state(d, ~one, radius_2)
         rows.append((d["Time"], float(np.linalg.norm(c2 - c1)), s2, s1, out2))
     return np.array(rows, dtype=[(c, float) for c in TRACK_COLUMNS])
+
+
+@njit(cache=True)
+def _potential_of(pos, mass, h, source, G):
+    """phi_i = -G sum_{j in source, j != i} m_j / sqrt(r_ij^2 + h_ij^2), h_ij the
+    mean smoothing length: the potential the ``source`` rows exert on every row
+    (Plummer-softened at the particles' own scale; the bound test needs signs,
+    not the kernel's last per cent)."""
+    n = pos.shape[0]
+    phi = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            if j == i or not source[j]:
+                continue
+            d0 = pos[i, 0] - pos[j, 0]
+            d1 = pos[i, 1] - pos[j, 1]
+            d2 = pos[i, 2] - pos[j, 2]
+            hij = 0.5 * (h[i] + h[j])
+            acc += mass[j] / np.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + hij * hij)
+        phi[i] = -G * acc
+    return phi
+
+
+def self_bound(pos: np.ndarray, vel: np.ndarray, mass: np.ndarray, h: np.ndarray,
+               u: np.ndarray | None = None, G: float = 1.0,
+               max_iterations: int = 50) -> np.ndarray:
+    """Which particles are bound to the body they make: starting from all of
+    them, keep those whose specific energy in the frame of the bound mass's
+    centre, |v - v_b|^2 / 2 + phi_b (+ u if given) is negative, phi_b the
+    potential of the bound particles alone, until the set stops changing. The
+    tide of the other body is not counted."""
+    bound = np.ones(mass.size, dtype=np.bool_)
+    pos, vel, mass, h = (np.ascontiguousarray(a, dtype=np.float64) for a in (pos, vel, mass, h))
+    for _ in range(max_iterations):
+        if not bound.any():
+            break
+        m = mass[bound]
+        v_b = (m[:, None] * vel[bound]).sum(0) / m.sum()
+        e = 0.5 * ((vel - v_b) ** 2).sum(1) + _potential_of(pos, mass, h, bound, G)
+        if u is not None:
+            e = e + u
+        now = e < 0.0
+        if np.array_equal(now, bound):
+            break
+        bound = now
+    return bound
+
+
+REPORT_COLUMNS = ("t", "separation", "spin_2", "outside_2", "bound_2", "bound_2_with_u",
+                  "molecular_2", "T_max_2", "T_core_2")
+
+
+def protoplanet_row(d: dict, scene: dict) -> dict[str, float]:
+    """One snapshot's measures of body 2 (report columns, NaN where the EOS has
+    no temperature)."""
+    ini = scene["initial"]
+    n_1 = int(ini.get("n_1", 4000))
+    one = d["ParticleIDs"] < n_1
+    c1, _, _, _ = body_state(d, one, ini.get("radius_1", 1.0))
+    c2, _, s2, out2 = body_state(d, ~one, ini.get("radius_2", 0.1))
+    two = ~one
+    m = d["Masses"][two]
+    G = scene.get("gravity", {}).get("G", 1.0)
+    args = (d["Coordinates"][two], d["Velocities"][two], m, d["SmoothingLength"][two])
+    row = {"t": d["Time"], "separation": float(np.linalg.norm(c2 - c1)), "spin_2": s2,
+           "outside_2": out2,
+           "bound_2": float(m[self_bound(*args, G=G)].sum() / m.sum()),
+           "bound_2_with_u": float(m[self_bound(*args, u=d["InternalEnergy"][two], G=G)].sum()
+                                   / m.sum()),
+           "molecular_2": float("nan"), "T_max_2": float("nan"), "T_core_2": float("nan")}
+    if scene.get("eos", {}).get("kind") == "h2_he":
+        from parsph.analysis.gas import gas_state
+
+        gas = gas_state(d["Density"][two], d["InternalEnergy"][two], scene,
+                        d["ParticleIDs"][two])
+        core = d["Density"][two] >= np.quantile(d["Density"][two], 0.9)
+        row.update(molecular_2=float((m * gas["molecular"]).sum() / m.sum()),
+                   T_max_2=float(gas["temperature"].max()),
+                   T_core_2=float((m[core] * gas["temperature"][core]).sum() / m[core].sum()))
+    return row
+
+
+def protoplanet_report(run_dir: str | Path) -> list[dict[str, float]]:
+    """protoplanet_row of every snapshot of a run folder, in time order."""
+    import h5py
+
+    from parsph.errors import ParsphError
+
+    snaps = sorted(Path(run_dir).glob("snap_*.h5"))
+    if not snaps:
+        raise ParsphError(f"no snapshots (snap_*.h5) in '{run_dir}'")
+    with h5py.File(snaps[0], "r") as f:
+        scene = json.loads(f["Parameters"].attrs["scene_json"])
+    if scene.get("initial", {}).get("kind") != "encounter":
+        raise ParsphError(f"'{run_dir}' is not an encounter run (initial.kind = "
+                          f"{scene.get('initial', {}).get('kind')!r})")
+    return [protoplanet_row(read_snapshot(s), scene) for s in snaps]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from parsph.errors import ParsphError
+
+    ap = argparse.ArgumentParser(prog="python -m parsph.analysis.encounter",
+                                 description="what the protoplanet of an encounter run keeps, "
+                                             "snapshot by snapshot (Markdown table)")
+    ap.add_argument("run_dir")
+    args = ap.parse_args(argv)
+    try:
+        rows = protoplanet_report(args.run_dir)
+    except ParsphError as exc:
+        print(f"parsph: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    print("| t | core separation | spin L_z of 2 | mass of 2 beyond 2 R_2 | self-bound | "
+          "self-bound with u | H in H2 | T_max [K] | T of densest 10% [K] |")
+    print("|---" * len(REPORT_COLUMNS) + "|")
+    for r in rows:
+        print(f"| {r['t']:.4g} | {r['separation']:.4f} | {r['spin_2']:.3g} | "
+              f"{r['outside_2']:.4f} | {r['bound_2']:.4f} | {r['bound_2_with_u']:.4f} | "
+              f"{r['molecular_2']:.4f} | {r['T_max_2']:.4g} | {r['T_core_2']:.4g} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -72,6 +72,11 @@ def _figure():
     return plt
 
 
+#: the kinds of image: what render draws, and the gas quantity it averages (None: density)
+IMAGE_KINDS = {"column": ("column", None), "slice": ("slice", None),
+               "temperature": ("column", "temperature"), "molecular": ("column", "molecular")}
+
+
 def _image(d: dict, kind: str, axis: int, at: float, npix: int, extent):
     from parsph.analysis.render import render
     from parsph.errors import ParsphError
@@ -80,11 +85,21 @@ def _image(d: dict, kind: str, axis: int, at: float, npix: int, extent):
         raise ParsphError("the snapshot has no SmoothingLength: nothing to interpolate with")
     if d["dim"] == 1:
         raise ParsphError("a 1D snapshot has no image; use 'parsph plot profile'")
+    mode, quantity = IMAGE_KINDS[kind]
+    values = None
+    if quantity is not None:
+        from parsph.analysis.gas import gas_state
+
+        if "InternalEnergy" not in d or "Density" not in d:
+            raise ParsphError(f"'parsph plot {kind}' needs Density and InternalEnergy in the "
+                              "snapshot")
+        values = gas_state(d["Density"], d["InternalEnergy"], d["scene"],
+                           d.get("ParticleIDs"))[quantity]
     if d["dim"] == 2:
-        kind, axis = "map2d", 2
-    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], kind, axis, at, npix,
-                      extent=None if extent is None else tuple(extent))
-    return img, ext, kind, axis
+        mode, axis = "map2d", 2
+    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], mode, axis, at, npix,
+                      extent=None if extent is None else tuple(extent), values=values)
+    return img, ext, kind if quantity is not None or d["dim"] == 3 else "map2d", axis
 
 
 def _image_labels(ax, kind: str, axis: int, at: float) -> str:
@@ -93,28 +108,48 @@ def _image_labels(ax, kind: str, axis: int, at: float) -> str:
     ax.set_xlabel(a)
     ax.set_ylabel(b)
     return {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
-            "map2d": "log10 density"}[kind]
+            "map2d": "log10 density",
+            "temperature": "log10 T [K], mass-weighted along the line of sight",
+            "molecular": "fraction of H in H$_2$, mass-weighted along the line of sight"}[kind]
+
+
+def _colour_scale(kind: str, images: list[np.ndarray]) -> tuple[list[np.ndarray], float, float,
+                                                                 str]:
+    """The images as drawn (log10 except the molecular fraction), their shared
+    limits and colour map. Density scales span at most six decades: isolated
+    particles (huge h, tiny column) would stretch them."""
+    if kind == "molecular":
+        return images, 0.0, 1.0, "viridis"
+    if kind == "temperature":
+        shown = [np.log10(img) for img in images]
+        values = np.concatenate([x[np.isfinite(x)] for x in shown] or [np.zeros(1)])
+        values = values if values.size else np.zeros(1)
+        return shown, float(values.min()), float(values.max()), "magma"
+    values = np.concatenate([img[img > 0] for img in images] or [np.ones(1)])
+    values = values if values.size else np.ones(1)
+    vmax = float(values.max())
+    vmin = max(float(np.percentile(values, 1)), vmax * 1e-6)
+    return [np.log10(np.clip(img, vmin, None)) for img in images], np.log10(vmin), \
+        np.log10(vmax), "inferno"
+
+
+def _draw(ax, shown: np.ndarray, ext, vmin: float, vmax: float, cmap: str):
+    import matplotlib
+
+    colours = matplotlib.colormaps[cmap].with_extremes(bad="0.2")  # no gas: dark grey
+    return ax.imshow(shown, origin="lower", extent=ext, cmap=colours, vmin=vmin, vmax=vmax)
 
 
 def plot_image(snap: str | Path, out: str | Path, kind: str = "column", axis: int = 2,
                at: float = 0.0, npix: int = 400, extent=None) -> Path:
-    """Column density (or a density slice) of a snapshot, log colour scale."""
-    d = _snapshot(snap)
-    img, ext, kind, axis = _image(d, kind, axis, at, npix, extent)
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=(5.6, 4.8))
-    pos = img[img > 0]
-    vmin = np.percentile(pos, 1) if pos.size else 1e-30
-    im = ax.imshow(np.log10(np.maximum(img, vmin)), origin="lower", extent=ext, cmap="inferno")
-    fig.colorbar(im, ax=ax, label=_image_labels(ax, kind, axis, at))
-    ax.set_title(f"{d['scene'].get('run', {}).get('name', '')}  t = {d['Time']:.4g}")
-    fig.tight_layout()
-    return _save(fig, plt, out)
+    """One image of a snapshot: column density, a density slice (log colour
+    scale), or the gas's mass-weighted temperature or molecular fraction."""
+    return plot_panels([snap], out, kind, axis, at, npix, extent)
 
 
 def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at: float = 0.0,
                 npix: int = 300, extent=None) -> Path:
-    """One column-density (or slice) panel per snapshot, side by side, on one
+    """One image (kinds as plot_image) per snapshot, side by side, on one
     window (``extent``, or the union of the snapshots' extents) and one colour
     scale, so that the panels compare."""
     data = [_snapshot(s) for s in snaps]
@@ -125,20 +160,20 @@ def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at:
         boxes = np.array([default_extent(d["Coordinates"], look) for d in data])
         extent = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
     images = [_image(d, kind, axis, at, npix, extent) for d in data]
-    values = np.concatenate([im[0][im[0] > 0] for im in images] or [np.ones(1)])
-    vmax = values.max()
-    # six decades: isolated particles (huge h, tiny column) would stretch the scale
-    vmin = max(np.percentile(values, 1), vmax * 1e-6)
+    shown, vmin, vmax, cmap = _colour_scale(images[0][2], [im[0] for im in images])
     plt = _figure()
     k = len(images)
-    fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.0, 3.6), squeeze=False)
-    for ax, d, (img, ext, kd, ax_k) in zip(axes[0], data, images):
-        im = ax.imshow(np.log10(np.clip(img, vmin, None)), origin="lower", extent=ext,
-                       cmap="inferno", vmin=np.log10(vmin), vmax=np.log10(vmax))
+    fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.6, 3.6), squeeze=False)
+    for ax, d, img, (_, ext, kd, ax_k) in zip(axes[0], data, shown, images):
+        im = _draw(ax, img, ext, vmin, vmax, cmap)
         label = _image_labels(ax, kd, ax_k, at)
         ax.set_title(f"t = {d['Time']:.4g}")
     fig.colorbar(im, ax=list(axes[0]), label=label, shrink=0.9)
-    fig.suptitle(data[0]["scene"].get("run", {}).get("name", ""))
+    name = data[0]["scene"].get("run", {}).get("name", "")
+    if k == 1:
+        axes[0][0].set_title(f"{name}  t = {data[0]['Time']:.4g}")
+    else:
+        fig.suptitle(name)
     return _save(fig, plt, out)
 
 

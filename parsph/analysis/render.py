@@ -6,6 +6,9 @@ column:  Sigma(x, y) = sum_j m_j F(R_j / h_j) / h_j^2, with F the M4 kernel
          that its integral over the plane is one);
 slice:   rho(x, y, z0) = sum_j m_j W(|r - r_j|, h_j) in the plane z = z0;
 map2d:   rho(x, y) = sum_j m_j W2D(|r - r_j|, h_j) for 2D runs.
+With ``values`` q_j, any of them becomes the mass-weighted mean of q along the
+line of sight (or in the plane), sum_j m_j q_j K_j / sum_j m_j K_j: the
+temperature or the molecular fraction of the gas one sees there.
 A particle's h is raised to half a pixel so that no particle falls between
 pixels.
 """
@@ -83,8 +86,10 @@ def default_extent(pos: np.ndarray, axis: int = 2) -> tuple[float, float, float,
 
 
 def render(pos, mass, h, kind: str, axis: int = 2, at: float = 0.0, npix: int = 400,
-           extent: tuple[float, float, float, float] | None = None, dim: int = 3):
-    """(image, extent) of 'column', 'slice' or 'map2d' looking along ``axis``."""
+           extent: tuple[float, float, float, float] | None = None, dim: int = 3,
+           values: np.ndarray | None = None):
+    """(image, extent) of 'column', 'slice' or 'map2d' looking along ``axis``;
+    with ``values``, their mass-weighted mean there (NaN where no particle reaches)."""
     a, b = [k for k in range(3) if k != axis]
     px, py, pz = pos[:, a], pos[:, b], pos[:, axis] - at
     if extent is None:
@@ -94,6 +99,12 @@ def render(pos, mass, h, kind: str, axis: int = 2, at: float = 0.0, npix: int = 
     img = np.zeros((int(math.ceil((y1 - y0) / dpix)), int(math.ceil((x1 - x0) / dpix))))
     mode = {"column": 0, "slice": 1, "map2d": 2}[kind]
     norm = kernel_norm(CUBIC, 3 if mode == 1 else 2)
-    _scatter(img, x0, y0, dpix, np.ascontiguousarray(px), np.ascontiguousarray(py),
-             np.ascontiguousarray(pz), mass, h, mode, column_table(), norm)
+    px, py, pz = (np.ascontiguousarray(c) for c in (px, py, pz))
+    _scatter(img, x0, y0, dpix, px, py, pz, mass, h, mode, column_table(), norm)
+    if values is not None:
+        weighted = np.zeros_like(img)
+        _scatter(weighted, x0, y0, dpix, px, py, pz, mass * values, h, mode, column_table(),
+                 norm)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            img = np.where(img > 0.0, weighted / img, np.nan)
     return img, (x0, x0 + img.shape[1] * dpix, y0, y0 + img.shape[0] * dpix)

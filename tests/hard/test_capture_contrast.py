@@ -51,3 +51,13 @@ def test_jupiter_mass_capture_is_stable(run, tmp_path):
     first = read_snapshot(sorted(tmp_path.glob("snap_*.h5"))[0])
     start = first["Density"][first["ParticleIDs"] >= p.n_1].max()
     assert s["rho"][planet].max() > 0.2 * start
+    # what it keeps: the report's self-bound mass falls below one as the tail is stripped,
+    # and matches the mass left within two radii to a few per cent
+    from parsph.analysis.encounter import protoplanet_report
+
+    report = protoplanet_report(tmp_path)
+    bound = np.array([r["bound_2"] for r in report])
+    print("self-bound fraction of the protoplanet:", np.round(bound, 3).tolist())
+    assert bound[0] == 1.0 and 0.5 < bound[-1] < 0.99
+    assert abs(bound[-1] - (1 - report[-1]["outside_2"])) < 0.1
+    assert all(r["bound_2_with_u"] <= r["bound_2"] for r in report)
