@@ -173,3 +173,19 @@ def test_threaded_searches_equal_serial(kind):
     assert group_kth_distance_threaded(16, pos, 0, n, 20, guess, *kargs, d2,
                                        np.empty(n, np.int64), None) == 0
     assert np.array_equal(d1, d2)
+
+
+def test_kth_search_gives_nan_for_a_nan_position_never_spins():
+    """A particle whose position turned NaN after the tree was built (a broken
+    step) ends its search with NaN, for the health check to name, instead of
+    widening the radius forever (it did: the run hung); every other particle
+    still gets a finite distance."""
+    pos, t = prepare(sets()["random"][:500])
+    pos[7] = np.nan
+    n = pos.shape[0]
+    d = np.empty(n)
+    assert group_kth_distance(pos, 0, n, 20, np.full(n, 0.1), t.start, t.end, t.next, t.leaf,
+                              t.box_lo, t.box_hi, np.zeros(3), d, np.empty(20000, np.int64),
+                              None) == 0
+    assert np.isnan(d[7])
+    assert np.isfinite(np.delete(d, 7)).all()

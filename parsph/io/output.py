@@ -260,10 +260,11 @@ class RunOutput:
     # ---- diagnoses ------------------------------------------------------
     def dt_collapse_message(self, dt: float, snap) -> str:
         run = self.run
+        last = getattr(self, "last", {})  # none yet if the very first step collapses
         return (f"the time step collapsed to {dt:.3e} (floor integrator.dt_min = "
                 f"{run.scene.integrator.dt_min:.3e}) at step {run.step_count}, t = {run.t:.6g}; "
-                f"the smallest smoothing length is {self.last.get('h_min', 0):.3e} and the "
-                f"largest density {self.last.get('rho_max', 0):.3e}. "
+                f"the smallest smoothing length is {last.get('h_min', 0):.3e} and the "
+                f"largest density {last.get('rho_max', 0):.3e}. "
                 + _snap_text(snap))
 
     def non_finite_message(self, bad, count: int, snap) -> str:

@@ -128,8 +128,9 @@ class GravityParams:
     G: float = param(1.0, "gravitational constant in code units", min=0.0, min_exclusive=True)
     method: str = param("tree", "Barnes-Hut tree, or direct summation (reference, small N)",
                         choices=("tree", "direct"))
-    softening: str = param("kernel", "kernel: M4 particle-sphere (h_ij); plummer: epsilon; "
-                           "none: point masses", choices=("kernel", "plummer", "none"))
+    softening: str = param("kernel", "kernel: a sphere of the hydro kernel's mass "
+                           "profile (width h_ij; M4, or the Gaussian's erf law); plummer: "
+                           "epsilon; none: point masses", choices=("kernel", "plummer", "none"))
     epsilon: float = param(0.01, "Plummer softening length", unit="length", min=0.0,
                            min_exclusive=True)
     h_grav: str = param("hydro", "gravitational h: the hydro h (floored by h_floor), or the "

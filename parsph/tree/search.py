@@ -139,6 +139,8 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
         x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
         r = guess[t] if guess[t] > 0.0 else 1e-300
         while True:
+            if not r < np.inf:  # a NaN or infinite position or guess: give NaN, never spin
+                break
             r2 = r * r
             m = 0
             node = 0
@@ -162,7 +164,7 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
             else:
                 break
             retries += 1
-        out[t] = np.sqrt(select_kth(buf, m, kk - 1))
+        out[t] = np.sqrt(select_kth(buf, m, kk - 1)) if r < np.inf else np.nan
     return retries
 
 
