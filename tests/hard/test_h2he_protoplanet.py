@@ -11,23 +11,27 @@ mass) stay within 5% of their t = 0 values at every output (every t_dyn).
 The model, glass and relaxed star are made in a cache of the test's own.
 Measured (docs/capture_h2he.md): largest |r / r_0 - 1| 0.0396, 0.0273, 0.0209,
 0.0135, 0.0084 at 4,000 particles (2,000 particles: 0.0549 at the 10% radius,
-which fails); 9 min from an empty cache on one loaded core, so it runs only
-when asked: PARSPH_LONG_TESTS=1 .venv/bin/python -m pytest tests/hard/test_h2he_protoplanet.py"""
+which fails). The run goes through ``mpirun -n 2`` (the same bits as one rank).
+It takes 9 min of one core from an empty cache, more than make test's budget
+allows a single test, so it runs when asked:
+PARSPH_LONG_TESTS=1 .venv/bin/python -m pytest -s tests/hard/test_h2he_protoplanet.py"""
 import math
 import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from mpi4py import MPI
 
-from parsph.prepare import simulation
-from parsph.scene import load_scene
 from parsph.units import MJUP, MSUN
 
 pytestmark = [pytest.mark.hard, pytest.mark.slow,
               pytest.mark.skipif(os.environ.get("PARSPH_LONG_TESTS") != "1",
                                  reason="9 minutes: PARSPH_LONG_TESTS=1 runs it")]
+ROOT = Path(__file__).resolve().parents[2]
 
 N = 4000
 MASS = 10 * MJUP / MSUN
@@ -45,21 +49,31 @@ def lagrangian_radii(pos: np.ndarray, mass: np.ndarray) -> np.ndarray:
     return np.interp(FRACTIONS, enclosed, r[order])
 
 
-def test_h2_he_protoplanet_keeps_its_lagrangian_radii(tmp_path, monkeypatch):
-    monkeypatch.setenv("PARSPH_CACHE", str(tmp_path / "cache"))
+def launcher() -> list[str]:
+    """mpirun on two ranks where there is one, else this interpreter alone."""
+    exe = shutil.which("mpirun.openmpi") or shutil.which("mpirun")
+    return [exe, "--oversubscribe", "-n", "2"] if exe else []
+
+
+def test_h2_he_protoplanet_keeps_its_lagrangian_radii(tmp_path):
     sets = ["units.mass=msun", "units.length=au", "eos.kind=h2_he", f"initial.mass={MASS!r}",
             f"initial.radius={RADIUS!r}", f"initial.n={N}", "initial.base=glass",
             "initial.relax=5.0", f"run.t_end={10 * T_DYN!r}", f"run.output_every={T_DYN!r}"]
-    sim = simulation(load_scene("polytrope", sets), comm=MPI.COMM_SELF, out_dir=tmp_path / "run",
-                     quiet=True)
-    sim.run()
-    for f in ("pos", "vel", "u", "rho", "h"):
-        assert np.all(np.isfinite(sim.store[f])), f
-    assert sim.store["u"].min() > 0
+    env = dict(os.environ, PARSPH_CACHE=str(tmp_path / "cache"), OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    cmd = launcher() + [sys.executable, "-m", "parsph", "run", "polytrope", "--quiet",
+                        "--out", str(tmp_path / "run")]
+    for item in sets:
+        cmd += ["--set", item]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, env=env, cwd=ROOT)
+    assert p.returncode == 0, p.stderr[-3000:]
     radii = []
     for snap in sorted((tmp_path / "run").glob("snap_*.h5")):
         with h5py.File(snap) as f:
             g = f["PartType0"]
+            for name in ("Coordinates", "Velocities", "InternalEnergy", "Density"):
+                assert np.all(np.isfinite(g[name][...])), (snap.name, name)
+            assert g["InternalEnergy"][...].min() > 0
             radii.append(lagrangian_radii(g["Coordinates"][...], g["Masses"][...]))
     radii = np.array(radii)
     assert len(radii) == 11
