@@ -34,6 +34,10 @@ def test_requirements_name_the_cache_files(tmp_path, monkeypatch):
                                             "polytrope_1000_fb2a4192529d5eb0.h5"]
     assert all(r.path.parent == tmp_path / "relaxed" for r in stars)
     assert len({*stars, *stars}) == 2  # hashable, equal when equal
+    # block steps do not relax (global steps do): the same stored stars with them
+    block = requirements(load_scene("capture", ["integrator.block_levels=3",
+                                                "integrator.block_ratio=2"]))
+    assert [r.path for r in block] == [r.path for r in stars]
     # a relaxation scene needs the glass its ball is cut from
     inner = requirements(build_scene(stars[0].raw))
     assert inner == [GlassRequest(math.ceil(4000 * 6 / math.pi * 1.1), 50, 1)]

@@ -59,6 +59,11 @@ def relaxation_scene(source: dict, initial: dict, eos: dict, t_relax: float) -> 
     raw.setdefault("domain", {}).pop("rebalance", None)
     # the damping acts on synchronised velocities after each step: global steps
     raw.get("integrator", {}).pop("block_levels", None)
+    raw.get("integrator", {}).pop("block_ratio", None)
+    # a table emptied here is no table: the same star, the same stored file
+    for table in ("domain", "integrator"):
+        if raw.get(table) == {}:
+            del raw[table]
     return raw
 
 
