@@ -27,6 +27,9 @@ CASES = {
     "cold_evrard": ("evrard", ["initial.n=1000", "initial.u0=0.001", "run.max_steps=30"]),
     "capture": ("capture", ["initial.n_1=400", "initial.n_2=100", "initial.relax=1",
                             "run.max_steps=20"]),
+    # the tabulated H2/He gas in both bodies (models of the EOS, stretched glass balls)
+    "capture_h2he": ("capture_h2he", ["initial.n_1=400", "initial.n_2=100", "initial.relax=0",
+                                      "run.max_steps=10"]),
     "noh_conductivity": ("noh", ["initial.n=3000", "run.max_steps=20", "conductivity.alpha_u=1",
                                  "viscosity.reconstruct=false"]),
     # the catalogue scene: the velocity gradients reach the ghosts with the refresh
