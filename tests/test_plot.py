@@ -114,3 +114,24 @@ def test_gas_state_h2_he():
     with pytest.raises(ParsphError, match="need eos.kind = 'h2_he'"):
         gas_state(rho, u, {"eos": {"kind": "ideal"}, "initial": {"kind": "polytrope"},
                            "hydro": {}})
+
+
+def test_plot_temperature_and_molecular_of_h2_he_gas(tmp_path):
+    """The gas maps from a run of h2_he gas (a small unrelaxed protoplanet), one
+    image and panels; a scene of ideal gas is a one-line error."""
+    sets = ["units.mass=msun", "units.length=au", "eos.kind=h2_he",
+            "initial.mass=0.009545942339693251", "initial.radius=0.1", "initial.n=300",
+            "initial.relax=0", "run.max_steps=2"]
+    cmd = PARSPH + ["run", "polytrope", "--out", str(tmp_path), "--quiet"]
+    for s in sets:
+        cmd += ["--set", s]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    snaps = [str(p) for p in sorted(tmp_path.glob("snap_*.h5"))]
+    for what in ("temperature", "molecular"):
+        for srcs in (snaps[:1], snaps):
+            out = tmp_path / f"{what}_{len(srcs)}.png"
+            p = subprocess.run(PARSPH + ["plot", what, *srcs, "--npix", "80", "--out", str(out)],
+                               capture_output=True, text=True, timeout=120)
+            assert p.returncode == 0, p.stderr
+            assert out.stat().st_size > 5000 and out.read_bytes()[:4] == b"\x89PNG"

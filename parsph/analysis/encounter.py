@@ -140,19 +140,33 @@ def protoplanet_row(d: dict, scene: dict) -> dict[str, float]:
 
 def protoplanet_report(run_dir: str | Path) -> list[dict[str, float]]:
     """protoplanet_row of every snapshot of a run folder, in time order."""
-    import h5py
-
     from parsph.errors import ParsphError
 
     snaps = sorted(Path(run_dir).glob("snap_*.h5"))
     if not snaps:
         raise ParsphError(f"no snapshots (snap_*.h5) in '{run_dir}'")
-    with h5py.File(snaps[0], "r") as f:
-        scene = json.loads(f["Parameters"].attrs["scene_json"])
+    scene = _readable(snaps[0], _scene_of)
     if scene.get("initial", {}).get("kind") != "encounter":
         raise ParsphError(f"'{run_dir}' is not an encounter run (initial.kind = "
                           f"{scene.get('initial', {}).get('kind')!r})")
-    return [protoplanet_row(read_snapshot(s), scene) for s in snaps]
+    return [protoplanet_row(_readable(path, read_snapshot), scene) for path in snaps]
+
+
+def _scene_of(path: Path) -> dict:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return json.loads(f["Parameters"].attrs["scene_json"])
+
+
+def _readable(path: Path, read):
+    """read(path), or one clear error naming the file that is not a snapshot."""
+    from parsph.errors import ParsphError
+
+    try:
+        return read(path)
+    except (OSError, KeyError, ValueError) as exc:
+        raise ParsphError(f"'{path}' is not a readable parsph snapshot ({exc})") from None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -109,17 +109,23 @@ def _image_labels(ax, kind: str, axis: int, at: float) -> str:
     ax.set_ylabel(b)
     return {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
             "map2d": "log10 density",
-            "temperature": "log10 T [K], mass-weighted along the line of sight",
-            "molecular": "fraction of H in H$_2$, mass-weighted along the line of sight"}[kind]
+            "temperature": "log10 T [K] (mass-weighted)",
+            "molecular": "log10 fraction of H in H$_2$ (mass-weighted)"}[kind]
+
+
+#: the molecular fraction's colour scale: 1e-4 .. 1 (less shows as 1e-4; no gas stays grey)
+MOLECULAR_DECADES_SHOWN = -4.0
 
 
 def _colour_scale(kind: str, images: list[np.ndarray]) -> tuple[list[np.ndarray], float, float,
                                                                  str]:
-    """The images as drawn (log10 except the molecular fraction), their shared
-    limits and colour map. Density scales span at most six decades: isolated
-    particles (huge h, tiny column) would stretch them."""
-    if kind == "molecular":
-        return images, 0.0, 1.0, "viridis"
+    """The images as drawn (log10), their shared limits and colour map. Density
+    scales span at most six decades: isolated particles (huge h, tiny column)
+    would stretch them."""
+    if kind == "molecular":  # four decades: a rim of molecular gas shows against none
+        floor = 10.0 ** MOLECULAR_DECADES_SHOWN
+        return [np.log10(np.clip(img, floor, None)) for img in images], \
+            MOLECULAR_DECADES_SHOWN, 0.0, "viridis"
     if kind == "temperature":
         shown = [np.log10(img) for img in images]
         values = np.concatenate([x[np.isfinite(x)] for x in shown] or [np.zeros(1)])
