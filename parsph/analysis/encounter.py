@@ -111,14 +111,16 @@ REPORT_COLUMNS = ("t", "separation", "spin_2", "outside_2", "bound_2", "bound_2_
 def protoplanet_row(d: dict, scene: dict) -> dict[str, float]:
     """One snapshot's measures of body 2 (report columns, NaN where the EOS has
     no temperature)."""
-    ini = scene["initial"]
-    n_1 = int(ini.get("n_1", 4000))
-    one = d["ParticleIDs"] < n_1
-    c1, _, _, _ = body_state(d, one, ini.get("radius_1", 1.0))
-    c2, _, s2, out2 = body_state(d, ~one, ini.get("radius_2", 0.1))
+    from parsph.scene.build import build_scene
+
+    built = build_scene(scene)
+    ini = built.initial
+    one = d["ParticleIDs"] < ini.n_1
+    c1, _, _, _ = body_state(d, one, ini.radius_1)
+    c2, _, s2, out2 = body_state(d, ~one, ini.radius_2)
     two = ~one
     m = d["Masses"][two]
-    G = scene.get("gravity", {}).get("G", 1.0)
+    G = built.gravity.G
     args = (d["Coordinates"][two], d["Velocities"][two], m, d["SmoothingLength"][two])
     row = {"t": d["Time"], "separation": float(np.linalg.norm(c2 - c1)), "spin_2": s2,
            "outside_2": out2,
