@@ -60,10 +60,10 @@ def relaxation_scene(source: dict, initial: dict, eos: dict, t_relax: float) -> 
     # the damping acts on synchronised velocities after each step: global steps
     raw.get("integrator", {}).pop("block_levels", None)
     raw.get("integrator", {}).pop("block_ratio", None)
-    # a table emptied here is no table: the same star, the same stored file
-    for table in ("domain", "integrator"):
-        if raw.get(table) == {}:
-            del raw[table]
+    # an [integrator] emptied here is no table: the same star, the same stored file
+    # ([domain] stays as it always was, present even if empty: the stored keys hold)
+    if raw.get("integrator") == {}:
+        del raw["integrator"]
     return raw
 
 
