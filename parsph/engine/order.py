@@ -78,12 +78,12 @@ class Ordering:
         return keys[order]
 
     def _migrate(self, store: ParticleStore, dest: np.ndarray) -> ParticleStore:
-        """Send every particle to the rank that owns its key (Alltoallv)."""
+        """Send every particle to the rank that owns its key (point to point)."""
         dom = self.domain
         order = np.argsort(dest, kind="stable")
         counts = np.bincount(dest, minlength=dom.size).astype(np.int64)
         recv = dom.alltoall_counts(counts)
-        moved = {k: dom.alltoallv(v[order], counts, recv)
+        moved = {k: dom.send_rows(v[order], counts, recv)
                  for k, v in store.rows(slice(None)).items()}
         store = ParticleStore.from_arrays(moved)
         dom.n_own = store.n

@@ -12,7 +12,11 @@
    for that whole top leaf (box, largest h, smallest |a_old|). Acceptance is
    monotone, so a node accepted for a top leaf is accepted for every walk
    group inside it: the receiver never needs what is not sent. Opened leaves
-   come with their particles (position, mass, gravitational h).
+   come with their particles (position, mass, gravitational h). A subtree
+   whose root every walk of the receiver accepts is not sent at all: the
+   receiver makes that pruned root from the allgathered record, which holds
+   the same numbers. Only rank pairs with something opened exchange a
+   message (point to point; the counts go by one Alltoall of 2 P integers).
 4. The receiver lays out top nodes, own subtrees and imported subtrees in the
    serial depth-first order. A walk over it visits the serial tree's nodes
    in the serial order and sums the same terms in the same order. Imported
@@ -124,9 +128,12 @@ class GravityExchange:
         tt = _top_nodes(top, tl, every)
         send = self._export(top, tl, every, f, roots, own_top, pos, mass, hg, hlo, hhi, M, com, Q,
                             size, theta, criterion, alpha, G, kernel)
-        got = [self._alltoallv(part, counts) for part, counts in send]
+        (nodes, cn), (ints, _), (parts, cp) = send
+        recv = self.domain.alltoall_counts(np.column_stack([cn, cp]))
+        got = [dom.send_rows(nodes, cn, recv[:, 0]), dom.send_rows(ints, cn, recv[:, 0]),
+               dom.send_rows(parts, cp, recv[:, 1])]
         return self._assemble(top, tt, f, roots, own_top, pos, mass, hg, hlo, hhi, hgmax, M,
-                              com, Q, size, got)
+                              com, Q, size, got, every, tl)
 
     # ---- 3. what each other rank's walks may open -------------------------
     def _export(self, top, tl, every, f, roots, own_top, pos, mass, hg, hlo, hhi, M, com, Q,
@@ -148,6 +155,8 @@ class GravityExchange:
             for ti, r0 in zip(own_top, roots):
                 k = export_walk(r0, f.next[r0], f.next, f.leaf, hlo, hhi, M, com, size, tlo, thi,
                                 treach, tamin, theta * theta, criterion, alpha, G, emit, opened)
+                if k == 1 and not opened[0]:
+                    continue  # the receiver makes this pruned root from its record
                 idx = emit[:k].copy()
                 op = opened[:k]
                 kind = np.where(op, np.where(f.leaf[idx], WITH_PARTICLES, EXPANDED), PRUNED)
@@ -164,13 +173,9 @@ class GravityExchange:
         return [(cat(nodes, NODE_REC, float), cn), (cat(ints, 4, np.int64), cn),
                 (cat(parts, 5, float), cp)]
 
-    def _alltoallv(self, arr, counts):
-        recv = self.domain.alltoall_counts(counts)
-        return self.domain.alltoallv(np.ascontiguousarray(arr), counts, recv)
-
     # ---- 4. the serial layout ------------------------------------------------
     def _assemble(self, top, tt, f, roots, own_top, pos, mass, hg, hlo, hhi, hgmax, M, com, Q,
-                  size, got) -> EssentialTree:
+                  size, got, every, tl) -> EssentialTree:
         rnodes, rints, rparts = got
         n_own = pos.shape[0]
         seg_of_top = {}
@@ -183,7 +188,8 @@ class GravityExchange:
             for a, b in zip(firsts, lasts):
                 seg_of_top[int(ti[a])] = (a, b, int(pstart[a]))
         own_root = dict(zip((int(t) for t in own_top), (int(r) for r in roots)))
-        pieces, let_of_top, off = [], np.empty(top.n_nodes, np.int64), 0
+        record_of_leaf = dict(zip((int(i) for i in tl), range(tl.size)))
+        pieces, let_of_top, off, p_next = [], np.empty(top.n_nodes, np.int64), 0, 0
         for i in range(top.n_nodes):
             let_of_top[i] = off
             if not top.leaf[i]:
@@ -194,10 +200,14 @@ class GravityExchange:
                 r1 = int(f.next[r0])
                 pieces.append(("own", (r0, r1), off))
                 off += r1 - r0
-            else:
+            elif i in seg_of_top:
                 a, b, p0 = seg_of_top[i]
                 pieces.append(("imp", (a, b, p0), off))
                 off += b - a
+                p_next = p0 + int(rints[a:b, 3].sum())
+            else:
+                pieces.append(("root", (record_of_leaf[i], p_next), off))
+                off += 1
         nn = off
         t = _empty_tree(nn)
         for kind, what, o in pieces:
@@ -219,24 +229,32 @@ class GravityExchange:
                 t["hbox_lo"][sl], t["hbox_hi"][sl] = hlo[r0:r1], hhi[r0:r1]
                 t["hgmax"][sl], t["M"][sl], t["com"][sl] = hgmax[r0:r1], M[r0:r1], com[r0:r1]
                 t["Q"][sl], t["size"][sl] = Q[r0:r1], size[r0:r1]
+            elif kind == "root":
+                rec, p0 = every[what[0]:what[0] + 1, :NODE_REC], what[1]
+                ints = np.array([[0, 1, PRUNED, 0]], np.int64)
+                _imported(t, slice(o, o + 1), rec, ints, o, n_own + p0)
             else:
                 a, b, p0 = what
-                sl = slice(o, o + b - a)
-                rec, ints = rnodes[a:b], rints[a:b]
-                t["M"][sl], t["com"][sl], t["Q"][sl] = rec[:, 0], rec[:, 1:4], rec[:, 4:10]
-                t["hbox_lo"][sl], t["hbox_hi"][sl] = rec[:, 10:13], rec[:, 13:16]
-                t["box_lo"][sl], t["box_hi"][sl] = rec[:, 10:13], rec[:, 13:16]
-                t["size"][sl] = rec[:, 16]
-                t["next"][sl] = ints[:, 1] + o
-                t["leaf"][sl] = ints[:, 2] != EXPANDED
-                t["pruned"][sl] = ints[:, 2] == PRUNED
-                first = n_own + p0 + np.concatenate(([0], np.cumsum(ints[:, 3])[:-1]))
-                t["start"][sl], t["end"][sl] = first, first + ints[:, 3]
+                _imported(t, slice(o, o + b - a), rnodes[a:b], rints[a:b], o, n_own + p0)
         return EssentialTree(
             groups=walk_groups(f.leaf, f.start, f.end, f.next, 0, n_own, GROUP_SIZE),
             pos=np.concatenate([pos, rparts[:, 0:3]]), mass=np.concatenate([mass, rparts[:, 3]]),
             hg=np.concatenate([hg, rparts[:, 4]]), imported_nodes=int(rnodes.shape[0]),
             imported_particles=int(rparts.shape[0]), **t)
+
+
+def _imported(t: dict, sl: slice, rec: np.ndarray, ints: np.ndarray, o: int, p0: int) -> None:
+    """Lay imported node records (and their ints: top leaf, next, kind, particles)
+    into rows ``sl`` of the essential tree, their particles from row p0 on."""
+    t["M"][sl], t["com"][sl], t["Q"][sl] = rec[:, 0], rec[:, 1:4], rec[:, 4:10]
+    t["hbox_lo"][sl], t["hbox_hi"][sl] = rec[:, 10:13], rec[:, 13:16]
+    t["box_lo"][sl], t["box_hi"][sl] = rec[:, 10:13], rec[:, 13:16]
+    t["size"][sl] = rec[:, 16]
+    t["next"][sl] = ints[:, 1] + o
+    t["leaf"][sl] = ints[:, 2] != EXPANDED
+    t["pruned"][sl] = ints[:, 2] == PRUNED
+    first = p0 + np.concatenate(([0], np.cumsum(ints[:, 3])[:-1]))
+    t["start"][sl], t["end"][sl] = first, first + ints[:, 3]
 
 
 def _empty_tree(nn: int) -> dict:

@@ -1,9 +1,16 @@
 """Ghost particles for the SPH stages.
 
 A rank describes where it needs remote particles by the boxes of its own
-tree groups (at most ``HALO_GROUP`` particles each) with a reach per box; the
-descriptors are allgathered, and every rank sends each other rank the own
-particles that come within reach of one of its boxes (Alltoallv).
+tree groups (at most ``HALO_GROUP`` particles each) with a reach per box, and
+every rank sends each other rank the own particles that come within reach of
+one of its boxes. Nothing of this is collective beyond a fixed summary: every
+rank allgathers ``SUMMARY_BOXES`` boxes covering its groups, each with the
+largest reach and the largest kernel reach of its particles (64 doubles per
+rank). From the summaries every rank finds, the same way on both sides of each
+pair, which ranks may need its particles and which may hold particles it needs;
+the group boxes then go point to point only to the latter, and the ghost rows
+come back point to point. The summary test only drops pairs that the exact
+test (:func:`mark_within`) would find empty, so the ghosts are the same.
 
 Two kinds of reach:
 
@@ -29,6 +36,8 @@ from parsph.tree.groups import groups_of_range
 
 #: particles per receiving box
 HALO_GROUP = 256
+#: boxes per rank in the allgathered summary (consecutive runs of groups)
+SUMMARY_BOXES = 8
 
 
 @njit(cache=True)
@@ -73,6 +82,42 @@ def _group_max(groups, start, end, values):
     return out
 
 
+def _summary(groups, start, end, box_lo, box_hi, reach, kernel_h) -> np.ndarray:
+    """SUMMARY_BOXES rows (lo 3, hi 3, reach, kernel reach) covering the groups in
+    runs of consecutive groups (compact: groups come in Morton order); empty rows
+    have lo = +inf, hi = -inf and reach -1."""
+    out = np.empty((SUMMARY_BOXES, 8))
+    out[:, 0:3], out[:, 3:6], out[:, 6:8] = np.inf, -np.inf, -1.0
+    hk = _group_max(groups, start, end, kernel_h)
+    for i, run in enumerate(np.array_split(np.arange(groups.size), SUMMARY_BOXES)):
+        if run.size:
+            g = groups[run]
+            out[i, 0:3], out[i, 3:6] = box_lo[g].min(axis=0), box_hi[g].max(axis=0)
+            out[i, 6], out[i, 7] = reach[run].max(), hk[run].max()
+    return out
+
+
+def _periodic_gap2(alo, ahi, blo, bhi, period) -> np.ndarray:
+    """Squared box-box gaps, broadcast (the vector form of the tree's box gap)."""
+    g = np.maximum(0.0, np.maximum(blo - ahi, alo - bhi))
+    wrap = np.minimum(np.maximum(0.0, np.maximum(blo + period - ahi, alo - bhi - period)),
+                      np.maximum(0.0, np.maximum(blo - period - ahi, alo - bhi + period)))
+    g = np.where((g > 0.0) & (period > 0.0), np.minimum(g, wrap), g)
+    return (g * g).sum(axis=-1)
+
+
+def may_need(needer: np.ndarray, holder: np.ndarray, period) -> bool:
+    """Can a box of ``needer``'s summary reach a particle inside ``holder``'s?"""
+    a = needer[needer[:, 6] >= 0.0]
+    b = holder[holder[:, 6] >= 0.0]
+    if not a.size or not b.size:
+        return False
+    d2 = _periodic_gap2(a[:, None, 0:3], a[:, None, 3:6], b[None, :, 0:3], b[None, :, 3:6],
+                        np.asarray(period))
+    r = (a[:, None, 6] + b[None, :, 7]) * (1.0 + 1e-9)
+    return bool((d2 < r * r).any())
+
+
 class Halo:
     """The ghost lists of one exchange, kept so that a refresh can resend the same rows."""
 
@@ -100,42 +145,45 @@ class Halo:
         desc[:, 0:3] = tree.box_lo[groups]
         desc[:, 3:6] = tree.box_hi[groups]
         desc[:, 6] = reach
-        counts = np.array(dom.allgather(groups.size), np.int64)
-        every = dom.allgatherv(desc)
-        edges = np.concatenate(([0], np.cumsum(counts)))
+        mine = _summary(groups, tree.start, tree.end, tree.box_lo, tree.box_hi, reach, coef * hh)
+        every = dom.allgatherv(mine).reshape(dom.size, SUMMARY_BOXES, 8)
+        others = [r for r in range(dom.size) if r != dom.rank]
+        sources = [r for r in others if may_need(mine, every[r], period)]
+        targets = [r for r in others if may_need(every[r], mine, period)]
+        boxes = dom.send_arrays({r: desc for r in sources}, targets, np.float64, (7,))
         hmax = np.empty(tree.n_nodes)
         node_hmax(tree.start, tree.end, tree.next, tree.leaf, hh, hmax)
-        self.lists = []
-        for r in range(dom.size):
-            if r == dom.rank or n == 0:
-                self.lists.append(np.empty(0, np.int64))
-                continue
-            d = every[edges[r]:edges[r + 1]]
+        self.lists = [np.empty(0, np.int64) for _ in range(dom.size)]
+        for r in targets:
+            d = boxes[r]
             mark = np.zeros(n, np.bool_)
             mark_within(pos, hh, coef, np.ascontiguousarray(d[:, 0:3]),
                         np.ascontiguousarray(d[:, 3:6]), np.ascontiguousarray(d[:, 6]),
                         tree.start, tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi,
                         hmax, period, mark)
-            self.lists.append(np.flatnonzero(mark))
+            self.lists[r] = np.flatnonzero(mark)
         self.send_counts = np.array([ls.size for ls in self.lists], np.int64)
-        self.recv_counts = dom.alltoall_counts(self.send_counts)
+        got = dom.send_arrays({r: self.send_counts[r:r + 1] for r in targets}, sources, np.int64)
+        self.recv_counts = np.zeros(dom.size, np.int64)
+        for r, c in got.items():
+            self.recv_counts[r] = int(c[0])
         self.n_lower = int(self.recv_counts[:dom.rank].sum())
         self.n_ghosts = int(self.recv_counts.sum())
 
     def send(self, fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The ghost rows of each own-row array in ``fields`` (collective)."""
+        """The ghost rows of each own-row array in ``fields`` (point to point)."""
         order = np.concatenate(self.lists) if self.lists else np.empty(0, np.int64)
         out = {}
         for name, arr in fields.items():
             view = arr.view(np.int64) if arr.dtype == np.uint64 else arr
-            got = self.domain.alltoallv(view[order], self.send_counts, self.recv_counts)
+            got = self.domain.send_rows(view[order], self.send_counts, self.recv_counts)
             out[name] = got.view(arr.dtype)
         return out
 
     def reduce_min(self, ghost_values: np.ndarray, own_values: np.ndarray) -> None:
-        """The reverse of :meth:`send` (collective): each rank returns the values it
-        holds for its ghost rows (in ghost order) to their owners, which keep the
+        """The reverse of :meth:`send` (point to point): each rank returns the values
+        it holds for its ghost rows (in ghost order) to their owners, which keep the
         smallest: own_values[r] = min(own_values[r], every ghost copy's value)."""
-        got = self.domain.alltoallv(ghost_values, self.recv_counts, self.send_counts)
+        got = self.domain.send_rows(ghost_values, self.recv_counts, self.send_counts)
         order = np.concatenate(self.lists) if self.lists else np.empty(0, np.int64)
         np.minimum.at(own_values, order, got)
