@@ -13,6 +13,8 @@ MPIRUN ?= $(shell command -v mpirun.openmpi || command -v mpirun)
 MPIFLAGS ?= --oversubscribe --mca rmaps_base_oversubscribe 1
 TEST_TIMEOUT ?= 2400
 MPI_TEST_TIMEOUT ?= 900
+# rank independence at -n 8: hydro + gravity, tree gravity, block steps, a shock with conductivity
+RANKS8_CASES ?= test_bitwise_across_rank_counts and (cold_evrard or plummer_relative or evrard_block or sedov_block or noh_conductivity)
 
 .PHONY: setup run test test-serial test-mpi test-slurm slurm-packages warmup bench clean
 
@@ -43,6 +45,10 @@ test-mpi:
 	  timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n $$n $(PY) -m pytest -q --with-mpi \
 	    -m "mpi" -p no:cacheprovider tests/mpi || exit $$?; \
 	done
+	@echo "== pytest under mpirun -n 8 (oversubscribed): the key cases of rank independence"
+	timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n 8 $(PY) -m pytest -q --with-mpi \
+	  -m "mpi" -p no:cacheprovider tests/mpi/test_rank_independence.py \
+	  -k "$(RANKS8_CASES)"
 
 bench: setup warmup
 	$(VENV)/bin/parsph bench

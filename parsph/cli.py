@@ -56,6 +56,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="communication volume per rank at these rank counts (e.g. 2,4,8,16; "
                         "oversubscribed), fitted and projected to 64-1024 ranks and "
                         "10^7-10^9 particles")
+    p.add_argument("--weak", type=int, default=None, metavar="N_PER_RANK",
+                   help="with --volume: weak scaling, N = N_PER_RANK x ranks particles (on "
+                        "hydro_box and sedov the nearest cube)")
+    p.add_argument("--volume-compare", default=None, metavar="JSON,JSON,...",
+                   help="collectives of stored --volume results at equal rank counts and "
+                        "different N: the exponent e of collective bytes ~ N^e")
     p.add_argument("--block", type=int, default=None, metavar="LEVELS",
                    help="block time steps: run the scene CASE (any catalogue scene, e.g. "
                         "capture) to its t_end with global steps and with LEVELS levels")
@@ -188,9 +194,16 @@ def _dispatch(args, comm) -> int:
             sizes = [int(float(x)) for x in args.sizes.split(",") if x.strip()]
             size_bench(args.case, sizes, args.steps, args.json, comm, args.set)
             return 0
+        if args.volume_compare:
+            from parsph.bench.volume import compare_volumes
+
+            compare_volumes(args.volume_compare.split(","))
+            return 0
+        if args.weak is not None and not args.volume:
+            raise ParsphError("--weak N_PER_RANK goes with --volume LIST (the rank counts)")
         if args.volume:
             volume_bench(args.case, args.n, [int(x) for x in args.volume.split(",")],
-                         args.steps, args.json, args.set)
+                         args.steps, args.json, args.set, weak=args.weak)
             return 0
         if args.block is not None:
             from parsph.bench import block_bench

@@ -37,19 +37,106 @@ def test_size_fit_recovers_a_power_law(monkeypatch):
     assert np.isfinite(r["n_log_n"]["b"])
 
 
+def _synthetic(points: dict[int, int], a=5e3, b=6.4e3, c=1.6e3, k=19.0, s=1.0) -> dict:
+    """Volumes per rank and step that follow the model's laws exactly: p2p = a (N/P)^(2/3),
+    collective = b P + c bytes, messages = k P^s ({ranks: particles})."""
+    return {p: {"particles": n, "p2p_MB": a * (n / p) ** (2 / 3) / 1e6,
+                "collective_MB": (b * p + c) / 1e6, "messages": k * p ** s,
+                "ghosts": 13.0 * (n / p) ** (2 / 3)} for p, n in points.items()}
+
+
 def test_volume_model_recovers_its_laws():
-    """Synthetic volumes p2p = 5e3 (N/P)^(2/3) bytes, allgather = 1.5 N (P-1)/P + 2e3 (P-1):
-    the fit returns both, and the projection follows them."""
+    """Strong (fixed N) and weak (N = 8000 P) synthetic series: the fit returns a, b, c,
+    the message law, no growth of the collectives with N, and the projection follows."""
     n = 10**6
-    measured = {p: {"p2p_MB": 5e3 * (n / p) ** (2 / 3) / 1e6,
-                    "gathered_MB": (1.5 * n * (p - 1) / p + 2e3 * (p - 1)) / 1e6}
-                for p in (2, 4, 8, 16)}
-    m = bench.volume_model(n, measured, 10.0)
-    assert abs(m["fit"]["p2p_q_free"] - 2 / 3) < 1e-9
-    assert abs(m["fit"]["gathered_c1"] - 1.5) < 1e-9 and abs(m["fit"]["gathered_c2"] - 2e3) < 1e-6
+    for points in ({p: n for p in (1, 2, 4, 8, 16)}, {p: 8000 * p for p in (1, 2, 4, 8, 16)}):
+        m = bench.volume_model(_synthetic(points), 10.0)
+        f = m["fit"]
+        assert f["fit_ranks"] == [4, 8, 16]  # one rank exchanges nothing; two: a single cut
+        assert abs(f["p2p_a"] / 5e3 - 1) < 1e-9 and f["p2p_max_rel_dev"] < 1e-9
+        assert abs(f["collective_b"] / 6.4e3 - 1) < 1e-9
+        assert abs(f["collective_c"] / 1.6e3 - 1) < 1e-9
+        assert abs(f["messages_k"] / 19 - 1) < 1e-9 and abs(f["messages_s"] - 1) < 1e-9
+        assert abs(f["ghosts_g"] / 13 - 1) < 1e-9
+    assert abs(bench.volume_model(_synthetic({p: n for p in (2, 4, 8, 16)}), 10.0)
+               ["fit"]["p2p_q_free"] - 2 / 3) < 1e-9
+    assert np.isnan(f["p2p_q_free"])  # the weak series: N/P does not vary
+    assert abs(f["p2p_s_weak"]) < 1e-9  # and the surface law keeps p2p constant in it
     row = next(r for r in m["projection"] if r["particles"] == 10**8 and r["ranks"] == 256)
     assert abs(row["p2p_MB"] - 5e3 * (1e8 / 256) ** (2 / 3) / 1e6) < 1e-9
+    assert abs(row["collective_MB"] - (6.4e3 * 256 + 1.6e3) / 1e6) < 1e-12
     assert abs(row["compute_seconds"] - 1e8 / 256 * 10e-6) < 1e-9
+    comm = (row["p2p_MB"] + row["collective_MB"]) * 1e6 / 10e9 + 19 * 256 * 2e-6
+    assert abs(row["comm_seconds"] / comm - 1) < 1e-12
+
+
+def test_collective_growth_with_n_across_series():
+    """Two strong series (N = 10^5, 4x10^5) and a weak one: collectives of b P + c give
+    exponent 0 at every shared rank count; with 0.5 bytes per particle of N on top, the
+    exponent shows it."""
+    from parsph.bench.comm_model import collective_growth_with_n
+
+    strong = [_synthetic({p: n for p in (2, 4, 8, 16)}) for n in (10**5, 4 * 10**5)]
+    weak = _synthetic({p: 8000 * p for p in (1, 2, 4, 8, 16)})
+    rows = collective_growth_with_n(strong + [weak])
+    assert [r["ranks"] for r in rows] == [2, 4, 8, 16]
+    assert all(abs(r["exponent"]) < 1e-9 for r in rows)
+    for series in strong:
+        for m in series.values():
+            m["collective_MB"] += 0.5 * m["particles"] / 1e6
+    grown = collective_growth_with_n(strong)
+    assert all(r["exponent"] > 0.4 for r in grown)  # 0.49 at -n 16, where b P + c weighs most
+
+
+def test_particles_per_rank_threshold():
+    """Only fixed costs (no surface bytes): comm = (b P + c) / 10 GB/s + k P x 2 us, so the
+    threshold is comm / (0.1 x t_particle) exactly; with surface bytes, comm is 10% there."""
+    fit = {"p2p_a": 0.0, "collective_b": 1e4, "collective_c": 2e3, "messages_k": 20.0,
+           "messages_s": 0.5}
+    for ranks in (64, 1024):
+        comm = (1e4 * ranks + 2e3) / 10e9 + 20.0 * ranks ** 0.5 * 2e-6
+        n = bench.particles_per_rank_threshold(fit, ranks, 10.0)
+        assert abs(n / (comm / (0.1 * 10e-6)) - 1) < 1e-9
+    fit["p2p_a"] = 5e3
+    n64 = bench.particles_per_rank_threshold(fit, 64, 10.0)
+    n1024 = bench.particles_per_rank_threshold(fit, 1024, 10.0)
+    assert n1024 > n64  # the collectives and messages grow with P
+    from parsph.bench.comm_model import step_cost
+    assert abs(step_cost(fit, n64, 64, 10.0)["comm_fraction"] - 0.1) < 1e-9
+    m = bench.volume_model(_synthetic({p: 10**6 for p in (2, 4, 8, 16)}), 10.0)
+    assert set(m["particles_per_rank_threshold"]) == {"64", "256", "1024"}
+    flat = m["particles_per_rank_threshold_messages_saturated"]  # 19 x 16 messages from -n 16 on
+    assert flat["64"] < m["particles_per_rank_threshold"]["64"]
+
+
+def test_single_rank_bench_reports_memory_and_traffic():
+    """One rank: no exchange, and the memory fields are there and plausible (the store holds
+    at least 8 bytes per particle per field; the process's RSS exceeds the store's)."""
+    from parsph.bench.traffic import store_bytes
+
+    r = bench.run_bench("hydro_box", 10, 1, None, MPI.COMM_SELF)
+    store = r["store_bytes_per_rank"][0]
+    assert store >= 1000 * 8 * 10
+    assert r["peak_rss_per_rank"][0] >= r["rss_per_rank"][0] > store
+    assert r["p2p_received_per_rank_per_step"] == [0.0]
+    assert r["collective_received_per_rank_per_step"] == [0.0]
+    assert r["messages_sent_per_rank_per_step"] == [0.0]
+
+    class Store:  # the two members store_bytes uses
+        names = ["x", "m"]
+
+        def __getitem__(self, name):
+            return np.zeros((7, 3) if name == "x" else 7)
+
+    assert store_bytes(Store()) == 7 * 3 * 8 + 7 * 8
+
+
+def test_weak_sizes_are_particles_or_lattice_points():
+    from parsph.bench.volume import _sizes, case_size
+
+    assert case_size("evrard", 16000) == 16000 and case_size("hydro_box", 8000 * 8) == 40
+    assert _sizes("hydro_box", None, [1, 8], 8000) == {1: 20, 8: 40}
+    assert _sizes("evrard", 32000, [1, 4], None) == {1: 32000, 4: 32000}
 
 
 def test_launch_spells_one_mpirun_command():

@@ -11,17 +11,24 @@ the total energy over the timed steps, and for gravity the rms force error).
 
 This package only gathers the benches, one job a module: :mod:`.single` (one
 case), :mod:`.snapshot` (the writer), :mod:`.sizes` (cost against N),
-:mod:`.scaling` (strong scaling, communication volume and its model),
+:mod:`.scaling` (strong scaling), :mod:`.volume` (bytes, messages and memory
+per rank against the rank count), :mod:`.comm_model` (their laws, the
+projection and the particles-per-rank threshold), :mod:`.traffic` (one rank's
+bytes, messages and memory),
 :mod:`.block` (block against global time steps), :mod:`.record` (JSON and the
 energy error).
 """
 from parsph.bench.block import block_bench
-from parsph.bench.scaling import (LINK_BYTES_PER_S, PROJECT_PARTICLES, PROJECT_RANKS,
-                                  scaling_bench, volume_bench, volume_model)
+from parsph.bench.scaling import scaling_bench
 from parsph.bench.single import CASES, DEFAULT_N, LATTICE, run_bench
 from parsph.bench.sizes import size_bench
 from parsph.bench.snapshot import snapshot_bench
+from parsph.bench.volume import volume_bench
+from parsph.bench.comm_model import (LATENCY_S, LINK_BYTES_PER_S, PROJECT_PARTICLES,
+                                       PROJECT_RANKS, particles_per_rank_threshold,
+                                       volume_model)
 
-__all__ = ["CASES", "DEFAULT_N", "LATTICE", "LINK_BYTES_PER_S", "PROJECT_PARTICLES",
-           "PROJECT_RANKS", "block_bench", "run_bench", "scaling_bench", "size_bench",
-           "snapshot_bench", "volume_bench", "volume_model"]
+__all__ = ["CASES", "DEFAULT_N", "LATENCY_S", "LATTICE", "LINK_BYTES_PER_S",
+           "PROJECT_PARTICLES", "PROJECT_RANKS", "block_bench", "particles_per_rank_threshold",
+           "run_bench", "scaling_bench", "size_bench", "snapshot_bench", "volume_bench",
+           "volume_model"]

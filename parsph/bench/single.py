@@ -12,6 +12,7 @@ from parsph import measure
 from parsph.analysis.errors import force_error
 from parsph.bench.record import timed_energy, write_json
 from parsph.bench.snapshot import snapshot_bench
+from parsph.bench.traffic import logged, memory, store_bytes
 
 CASES = {
     "hydro_box": ("box", []),
@@ -23,6 +24,11 @@ CASES = {
 DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000, "plummer": 100000}
 #: cases whose --n counts lattice points per axis
 LATTICE = ("hydro_box", "sedov")
+#: the per-rank columns that are rates per timed step (the JSON key says so);
+#: ghosts, imported nodes and memory are levels, named without it
+PER_STEP = {k: "_per_step" for k in (
+    "bytes_sent", "bytes_received", "bytes_gathered", "p2p_sent", "p2p_received",
+    "collective_sent", "collective_received", "collective_calls", "messages_sent")}
 
 
 def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
@@ -51,17 +57,23 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         dom = sim.domain
         sent0, recv0, dom.exchange_totals = dom.bytes_sent, dom.bytes_received, {}
         gath0 = dom.bytes_gathered
-        wall, energy = timed_energy(sim, lambda: [sim.step() for _ in range(steps)])
+        steps_logged = logged(dom, lambda: [sim.step() for _ in range(steps)])
+        traffic: dict = {}
+        wall, energy = timed_energy(sim, lambda: traffic.update(steps_logged()))
         sim.output.close()
     nranks = dom.size
     n_total = dom.n_total()
     rate = n_total * steps / wall
-    per_rank = np.array(dom.allgather([(dom.bytes_sent - sent0) / steps,
-                                       (dom.bytes_received - recv0) / steps,
-                                       dom.exchange_totals.get("ghosts", 0) / steps,
-                                       dom.exchange_totals.get("imported nodes", 0) / steps,
-                                       int(sim.store["cost"].sum()),
-                                       (dom.bytes_gathered - gath0) / steps]))
+    mine = {"bytes_sent": (dom.bytes_sent - sent0) / steps,
+            "bytes_received": (dom.bytes_received - recv0) / steps,
+            "bytes_gathered": (dom.bytes_gathered - gath0) / steps,
+            "ghosts": dom.exchange_totals.get("ghosts", 0) / steps,
+            "imported_nodes": dom.exchange_totals.get("imported nodes", 0) / steps,
+            "cost": int(sim.store["cost"].sum()),
+            **{k: v / steps for k, v in traffic.items()},
+            "store_bytes": store_bytes(sim.store), **memory()}
+    per_rank = {k: [r[k] for r in dom.allgather(mine)] for k in mine}
+    cost = np.array(per_rank.pop("cost"), float)
     result = {
         "case": case, "particles": n_total, "ranks": nranks, "steps": steps,
         "n_neigh": scene.n_neigh, "seconds_per_step": wall / steps,
@@ -69,26 +81,21 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         "first_step_seconds_incl_compile": compile_s,
         "phases_seconds_per_step": {k: v / steps for k, v in sim.timers.total.items() if v > 0},
         "machine": platform.processor() or platform.machine(),
-        "bytes_sent_per_rank_per_step": per_rank[:, 0].tolist(),
-        "bytes_received_per_rank_per_step": per_rank[:, 1].tolist(),
-        "bytes_gathered_per_rank_per_step": per_rank[:, 5].tolist(),
-        "ghosts_per_rank": per_rank[:, 2].tolist(),
-        "imported_nodes_per_rank": per_rank[:, 3].tolist(),
-        "cost_imbalance": float(per_rank[:, 4].max() / per_rank[:, 4].mean()),
+        **{f"{k}_per_rank{PER_STEP.get(k, '')}": v for k, v in per_rank.items()},
+        "cost_imbalance": float(cost.max() / cost.mean()),
         "energy_error": energy,
     }
     if scene.gravity is not None:
         result["theta"] = scene.gravity.theta
         result["rms_force_error"] = force_error(sim)
     if sim.domain.is_root:
-        _print_report(result, per_rank, wall)
+        _print_report(result, wall)
         write_json(json_path, result)
     return result
 
 
-def _print_report(result: dict, per_rank: np.ndarray, wall: float) -> None:
-    """The lines ``parsph bench CASE`` prints (per_rank: the columns gathered from
-    every rank, as in :func:`run_bench`)."""
+def _print_report(result: dict, wall: float) -> None:
+    """The lines ``parsph bench CASE`` prints."""
     steps, rate, nranks = result["steps"], result["updates_per_second"], result["ranks"]
     print(f"bench {result['case']}: {result['particles']} particles, {nranks} rank(s), "
           f"N_N = {result['n_neigh']}, {steps} steps")
@@ -102,7 +109,23 @@ def _print_report(result: dict, per_rank: np.ndarray, wall: float) -> None:
     for k, v in sorted(result["phases_seconds_per_step"].items(), key=lambda kv: -kv[1]):
         print(f"  {k:<12}{v * 1e3:9.2f} ms/step")
     if nranks > 1:
-        print(f"  per rank and step: sent {per_rank[:, 0].mean() / 1e6:.3f} MB (max "
-              f"{per_rank[:, 0].max() / 1e6:.3f}), {per_rank[:, 2].mean():.0f} ghosts, "
-              f"{per_rank[:, 3].mean():.0f} imported nodes; cost imbalance "
-              f"{result['cost_imbalance']:.3f}")
+        _print_traffic(result)
+
+
+def _print_traffic(result: dict) -> None:
+    """Mean (and max) over the ranks of the exchanged bytes, messages and memory."""
+    def col(key: str) -> np.ndarray:
+        return np.asarray(result[key], float)
+
+    sent = col("bytes_sent_per_rank_per_step")
+    print(f"  per rank and step: sent {sent.mean() / 1e6:.3f} MB (max {sent.max() / 1e6:.3f}), "
+          f"{col('ghosts_per_rank').mean():.0f} ghosts, "
+          f"{col('imported_nodes_per_rank').mean():.0f} imported nodes; cost imbalance "
+          f"{result['cost_imbalance']:.3f}")
+    print(f"  received per rank and step: p2p "
+          f"{col('p2p_received_per_rank_per_step').mean() / 1e6:.3f} MB, collective "
+          f"{col('collective_received_per_rank_per_step').mean() / 1e6:.4f} MB; "
+          f"{col('messages_sent_per_rank_per_step').mean():.0f} messages sent")
+    print(f"  memory per rank: store {col('store_bytes_per_rank').mean() / 1e6:.1f} MB, "
+          f"RSS {col('rss_per_rank').mean() / 1e6:.0f} MB, peak RSS "
+          f"{col('peak_rss_per_rank').max() / 1e6:.0f} MB (max)")

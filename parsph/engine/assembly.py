@@ -3,11 +3,13 @@ initial particles (this rank's share), and the pipeline as ``parsph info``
 shows it."""
 from __future__ import annotations
 
-import numpy as np
-
 from parsph.effects import REGISTERED, STAGE_ORDER, Effect
+from parsph.errors import SceneError
 from parsph.ics import GENERATORS
+from parsph.ics.from_file import FromFile, duplicate_message
+from parsph.ics.share import Share
 from parsph.parallel import Domain
+from parsph.parallel.ids import first_duplicate
 from parsph.particles import ParticleStore
 
 BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
@@ -49,24 +51,36 @@ def declared_fields(scene, effects, integrator) -> list[str]:
     return names
 
 
-def initial_store(scene, fields: list[str], wrap) -> ParticleStore:
-    """The scene's initial particles, all of them (IDs in generation order)."""
+def initial_store(scene, fields: list[str], wrap, domain: Domain) -> ParticleStore:
+    """This rank's share of the scene's initial particles, generated alone (IDs:
+    the generation index). A SceneError found on some ranks only (a bad value in
+    one rank's rows of an IC file) is raised on every rank, the lowest rank's,
+    so that no rank is left waiting in the next collective."""
     gen = GENERATORS[scene.initial_kind]
-    data = gen.generate(scene.initial, scene)
-    n = data["pos"].shape[0]
-    store = ParticleStore(n, fields)
+    data, error = None, None
+    try:
+        data = gen.generate(scene.initial, scene, Share(domain.rank, domain.size))
+    except SceneError as exc:
+        error = str(exc)
+    errors = [e for e in domain.allgather(error) if e is not None]
+    if errors:
+        raise SceneError(errors[0])
+    if scene.initial_kind == FromFile.kind:  # IDs from a file: may repeat across ranks
+        lo = domain.offset_of(data["pos"].shape[0])
+        first = first_duplicate(domain, data["id"], lo)
+        if first is not None:
+            raise SceneError(duplicate_message(scene.initial, first))
+    store = ParticleStore(data["pos"].shape[0], fields)
     for k, v in data.items():
         store[k] = v
-    if "id" not in data:
-        store["id"] = np.arange(n, dtype=np.int64)
     store["cost"] = 1
     wrap(store["pos"])
     return store
 
 
 def my_share(store: ParticleStore, domain: Domain) -> ParticleStore:
-    """This rank's equal share of a full particle set (the first sort then
-    moves every particle to the rank of its domain)."""
+    """This rank's equal share of a full particle set a caller passed in (the
+    first sort then moves every particle to the rank of its domain)."""
     P, r = domain.size, domain.rank
     if P == 1:
         return store

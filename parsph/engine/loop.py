@@ -67,12 +67,13 @@ class Simulation(ClockFace):
         self.integrator = make_integrator(scene)
         self.fields = declared_fields(scene, self.effects, self.integrator)
         self.order = Ordering(scene, self.domain, self.timers)
-        # initial conditions are made whole on every rank; each keeps an equal share
-        # and the first sort moves every particle to its domain
-        if not store_is_share:
-            full = store if store is not None else \
-                initial_store(scene, self.fields, self.order.wrap_periodic)
-            store = my_share(full, self.domain)
+        # each rank generates only its equal share of the initial conditions (a
+        # store passed in whole is cut to it); the first sort moves every particle
+        # to its domain
+        if store is None:
+            store = initial_store(scene, self.fields, self.order.wrap_periodic, self.domain)
+        elif not store_is_share:
+            store = my_share(store, self.domain)
         self.store = store
         self.domain.n_own = store.n
         self.ctx = ForceContext(store, self.domain, self.order.period, hi=store.n,

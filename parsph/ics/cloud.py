@@ -24,6 +24,7 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.gravitating import _require_gravity, ball, ball_requirements, stretch
+from parsph.ics.share import WHOLE, Share, chunk_mean, with_ids
 from parsph.params import param
 
 
@@ -48,15 +49,19 @@ def perturb_azimuth(phi0: np.ndarray, amplitude: float, tol: float = 1e-15,
     half = 0.5 * amplitude
     lo, hi = phi0 - half, phi0 + half
     phi = phi0.copy()
+    # each azimuth stops at its own convergence, so that it does not depend on
+    # which others are solved with it (a rank's share, or all particles)
+    active = np.ones(phi.shape, bool)
     for _ in range(max_iter):
         f = phi + half * np.sin(2.0 * phi) - phi0
         lo = np.where(f < 0.0, phi, lo)
         hi = np.where(f > 0.0, phi, hi)
         new = phi - f / (1.0 + amplitude * np.cos(2.0 * phi))
         new = np.where((new > lo) & (new < hi), new, 0.5 * (lo + hi))
-        done = np.max(np.abs(new - phi), initial=0.0) <= tol * math.pi
-        phi = new
-        if done:
+        converged = np.abs(new - phi) <= tol * math.pi
+        phi = np.where(active, new, phi)
+        active &= ~converged
+        if not active.any():
             break
     return phi
 
@@ -93,7 +98,7 @@ class RotatingCloud:
         return ball_requirements(p.base, p.n, p.seed)
 
     @staticmethod
-    def generate(p: "RotatingCloud.Params", scene) -> dict:
+    def generate(p: "RotatingCloud.Params", scene, share: Share = WHOLE) -> dict:
         _require_gravity(scene, RotatingCloud.kind)
         if scene.energy_equation and p.u0 <= 0.0:
             raise SceneError(f"initial.kind = '{RotatingCloud.kind}' with eos.kind = "
@@ -102,25 +107,39 @@ class RotatingCloud:
         if scene.domain.dim != 3:
             raise SceneError(f"initial.kind = '{RotatingCloud.kind}' is a 3D cloud: set "
                              "domain.dim = 3")
-        # the ball is sorted by radius: stretching it so that the k-th point carries the
-        # enclosed mass fraction f = (k + 1/2) / n of a uniform sphere, r = R f^(1/3), puts
-        # the mass where a sphere of radius R has it (the ball alone is a few % smaller)
-        pos = stretch(ball(p.base, p.n, p.seed), np.cbrt) * p.radius
-        pos -= pos.mean(axis=0)
+        lo, hi = share.rows(p.n)
+        # both centrings are means over all particles, streamed the same on every rank
+        centre = chunk_mean(lambda a, b: _sphere(p, a, b), p.n)
+        pos = _perturbed(p, lo, hi, centre)
         if p.amplitude > 0.0:
-            r_cyl = np.hypot(pos[:, 0], pos[:, 1])
-            phi = perturb_azimuth(np.arctan2(pos[:, 1], pos[:, 0]), p.amplitude)
-            pos[:, 0] = r_cyl * np.cos(phi)
-            pos[:, 1] = r_cyl * np.sin(phi)
             # the map commutes with phi -> phi + pi, so a ball symmetric under inversion
             # keeps its centre; the partly filled outer shell is not quite symmetric
             # (a shift of ~1e-4 R), so centre again
-            pos[:, :2] -= pos[:, :2].mean(axis=0)
+            pos[:, :2] -= chunk_mean(lambda a, b: _perturbed(p, a, b, centre)[:, :2], p.n)
         omega = omega_of_beta(p.beta, p.mass, p.radius, scene.gravity.G)
         vel = np.zeros_like(pos)
         vel[:, 0] = -omega * pos[:, 1]
         vel[:, 1] = omega * pos[:, 0]
-        out = {"pos": pos, "vel": vel, "mass": np.full(p.n, p.mass / p.n)}
+        out = {"pos": pos, "vel": vel, "mass": np.full(hi - lo, p.mass / p.n)}
         if scene.energy_equation:
-            out["u"] = np.full(p.n, p.u0)
-        return out
+            out["u"] = np.full(hi - lo, p.u0)
+        return with_ids(out, lo)
+
+
+def _sphere(p: "RotatingCloud.Params", lo: int, hi: int) -> np.ndarray:
+    """Rows lo..hi of the uniform sphere of radius R: the ball is sorted by radius, and
+    stretching it so that the k-th point carries the enclosed mass fraction f = (k + 1/2)
+    / n of a uniform sphere, r = R f^(1/3), puts the mass where a sphere of radius R has
+    it (the ball alone is a few % smaller)."""
+    return stretch(ball(p.base, p.n, p.seed, lo, hi), np.cbrt, p.n, lo) * p.radius
+
+
+def _perturbed(p: "RotatingCloud.Params", lo: int, hi: int, centre: np.ndarray) -> np.ndarray:
+    """Rows lo..hi of the centred sphere with the m = 2 perturbation of its azimuths."""
+    pos = _sphere(p, lo, hi) - centre
+    if p.amplitude > 0.0:
+        r_cyl = np.hypot(pos[:, 0], pos[:, 1])
+        phi = perturb_azimuth(np.arctan2(pos[:, 1], pos[:, 0]), p.amplitude)
+        pos[:, 0] = r_cyl * np.cos(phi)
+        pos[:, 1] = r_cyl * np.sin(phi)
+    return pos

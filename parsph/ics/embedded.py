@@ -47,6 +47,7 @@ import numpy as np
 from parsph.errors import SceneError
 from parsph.ics.glass import GlassRequest, glass
 from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
+from parsph.ics.share import WHOLE, Share, sliced, with_ids
 from parsph.params import param
 
 #: fraction of the star's particles, outermost by radius, whose spacing sets the gap
@@ -112,19 +113,29 @@ class EmbeddedPolytrope:
         return star + [GlassRequest(shell_glass_size(p.n_medium, r_gap, r_out), seed=p.seed + 1)]
 
     @staticmethod
-    def generate(p: "EmbeddedPolytrope.Params", scene) -> dict:
-        _check_scene(scene)
-        star = polytrope_body(_star_params(p), scene)
-        star["pos"] = star["pos"] - star["pos"].mean(axis=0)
-        r_gap, r_out = _shell(p, scene, star["pos"])
-        rho_medium = 3.0 * p.mass / (4.0 * math.pi * p.radius**3) / p.contrast
-        volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_gap**3)
-        pos = shell_from_glass(p.n_medium, r_gap, r_out, p.seed + 1)
-        medium = {"pos": pos, "vel": np.zeros_like(pos),
-                  "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium)}
-        if scene.energy_equation:  # without one the medium's pressure is the EOS's P(rho)
-            medium["u"] = np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)
-        return {k: np.concatenate([star[k], medium[k]]) for k in star}
+    def generate(p: "EmbeddedPolytrope.Params", scene, share: Share = WHOLE) -> dict:
+        # the one generator made whole and then sliced: the medium's inner radius
+        # is set by the spacing of the whole star's outermost particles, and the
+        # shell is the glass points nearest that radius (a rank of the cube's radii)
+        whole = _whole(p, scene)
+        lo, hi = share.rows(p.n + p.n_medium)
+        return with_ids(sliced(whole, lo, hi), lo)
+
+
+def _whole(p: "EmbeddedPolytrope.Params", scene) -> dict:
+    """All particles: the star's, then the medium's."""
+    _check_scene(scene)
+    star = polytrope_body(_star_params(p), scene)
+    star["pos"] = star["pos"] - star["pos"].mean(axis=0)
+    r_gap, r_out = _shell(p, scene, star["pos"])
+    rho_medium = 3.0 * p.mass / (4.0 * math.pi * p.radius**3) / p.contrast
+    volume = 4.0 * math.pi / 3.0 * (r_out**3 - r_gap**3)
+    pos = shell_from_glass(p.n_medium, r_gap, r_out, p.seed + 1)
+    medium = {"pos": pos, "vel": np.zeros_like(pos),
+              "mass": np.full(p.n_medium, rho_medium * volume / p.n_medium)}
+    if scene.energy_equation:  # without one the medium's pressure is the EOS's P(rho)
+        medium["u"] = np.full(p.n_medium, p.u_medium * scene.gravity.G * p.mass / p.radius)
+    return {k: np.concatenate([star[k], medium[k]]) for k in star}
 
 
 def _check_scene(scene) -> None:

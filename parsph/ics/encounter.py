@@ -23,6 +23,7 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
+from parsph.ics.share import WHOLE, Share, chunk_mean, joined, segments, with_ids
 from parsph.params import param
 
 
@@ -94,17 +95,22 @@ class Encounter:
         return [r for k in (1, 2) for r in body_requirements(_body(p, k), scene)]
 
     @staticmethod
-    def generate(p: "Encounter.Params", scene) -> dict:
+    def generate(p: "Encounter.Params", scene, share: Share = WHOLE) -> dict:
         _require_gravity(scene, "encounter")
         _check_orbit(p)
-        bodies = [polytrope_body(_body(p, k), scene) for k in (1, 2)]
         m1, m2 = p.mass_1, p.mass_2
         r_rel, v_rel = orbit_state(p.pericentre, p.eccentricity, p.separation,
                                    scene.gravity.G * (m1 + m2))
-        for body, share in zip(bodies, (-m2 / (m1 + m2), m1 / (m1 + m2))):
-            body["pos"] = body["pos"] - _centre(body) + share * r_rel
-            body["vel"] = body["vel"] + share * v_rel
-        return {k: np.concatenate([b[k] for b in bodies]) for k in bodies[0]}
+        lo, hi = share.rows(p.n_1 + p.n_2)
+        parts = []
+        for k, (a, b), frac in zip((1, 2), segments([p.n_1, p.n_2], lo, hi),
+                                   (-m2 / (m1 + m2), m1 / (m1 + m2))):
+            body = _body(p, k)
+            part = polytrope_body(body, scene, a, b)
+            part["pos"] = part["pos"] - _centre(body, scene) + frac * r_rel
+            part["vel"] = part["vel"] + frac * v_rel
+            parts.append(part)
+        return with_ids(joined(parts), lo)
 
 
 def _body(p: "Encounter.Params", k: int) -> Polytrope.Params:
@@ -113,9 +119,10 @@ def _body(p: "Encounter.Params", k: int) -> Polytrope.Params:
                             seed=p.seed + k - 1, base=p.base, relax=p.relax, damping=p.damping)
 
 
-def _centre(body: dict) -> np.ndarray:
-    """Centre of mass of a body (equal masses: the mean position)."""
-    return body["pos"].mean(axis=0)
+def _centre(body: Polytrope.Params, scene) -> np.ndarray:
+    """Centre of mass of a body (equal masses: the mean position, streamed over
+    all its particles)."""
+    return chunk_mean(lambda a, b: polytrope_body(body, scene, a, b)["pos"], body.n)
 
 
 def _check_orbit(p: "Encounter.Params") -> None:

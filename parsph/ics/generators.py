@@ -9,37 +9,14 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.kernels import CUBIC, kernel_norm, kernel_w_array
+from parsph.ics.lattice import lattice, lattice_ball, lattice_size
+from parsph.ics.share import WHOLE, Share, chunk_sum, normals, segments, uniforms, with_ids
 from parsph.params import param
 
 
 def internal_energy(scene, p: np.ndarray | float, rho: np.ndarray | float):
     """u = P / ((gamma - 1) rho) for an ideal gas."""
     return np.asarray(p / ((scene.eos.gamma - 1.0) * rho), dtype=float)
-
-
-#: the largest lattice a generator builds (~100 GB of particle data beyond it)
-MAX_LATTICE = 10**9
-
-
-def lattice(n_per_axis: tuple[int, int, int], lo, spacing) -> np.ndarray:
-    """Cell-centred cubic lattice of n_x * n_y * n_z points (x fastest varying last)."""
-    total = int(np.prod([max(n, 1) for n in n_per_axis], dtype=object))
-    if total > MAX_LATTICE:
-        raise SceneError(f"a lattice of {' x '.join(_count(max(n, 1)) for n in n_per_axis)} = "
-                         f"{_count(total)} particles is beyond one machine's memory (initial.n "
-                         "counts points per axis for lattice scenes)")
-    axes = [lo[k] + (np.arange(max(n_per_axis[k], 1)) + 0.5) * spacing[k]
-            if n_per_axis[k] > 0 else np.zeros(1) for k in range(3)]
-    grid = np.meshgrid(*axes, indexing="ij")
-    return np.stack([g.ravel() for g in grid], axis=1)
-
-
-def _count(n: int) -> str:
-    """A particle count for a message: exact when short; beyond a float's range
-    (a box of width 1e300) by its leading digit and its number of digits."""
-    if n < 10**6:
-        return str(n)
-    return f"{n:.3g}" if n < 10**300 else f"~{str(n)[0]}e{len(str(n)) - 1}"
 
 
 def _cross_section(scene, dx: float, label: str) -> tuple[int, int]:
@@ -78,7 +55,7 @@ class ShockTube:
         n_left: int = param(400, "particles along x in the left half", min=2)
 
     @staticmethod
-    def generate(p: "ShockTube.Params", scene) -> dict:
+    def generate(p: "ShockTube.Params", scene, share: Share = WHOLE) -> dict:
         d = scene.domain
         if not d.periodic[0] or d.box_lo[0] >= 0.0 or d.box_hi[0] <= 0.0:
             raise SceneError("initial.kind = 'shock_tube' needs domain.periodic[0] = true and a "
@@ -93,23 +70,18 @@ class ShockTube:
         if abs(n_right - round(n_right)) > 1e-6 * n_right:
             raise SceneError(f"initial: the right lattice spacing {dxr:g} does not divide the right "
                              f"length {d.box_hi[0]:g}; adjust n_left or domain.box_hi[0]")
-        left = lattice((p.n_left,) + _cross_section(scene, dxl, "left"),
-                       (d.box_lo[0], d.box_lo[1], d.box_lo[2]), (dxl,) * 3)
-        right = lattice((int(round(n_right)),) + _cross_section(scene, dxr, "right"),
-                        (0.0, d.box_lo[1], d.box_lo[2]), (dxr,) * 3)
-        pos = np.concatenate([left, right])
-        nl = left.shape[0]
+        pos, which, lo = lattice_slabs(
+            [((p.n_left,) + _cross_section(scene, dxl, "left"),
+              (d.box_lo[0], d.box_lo[1], d.box_lo[2]), (dxl,) * 3),
+             ((int(round(n_right)),) + _cross_section(scene, dxr, "right"),
+              (0.0, d.box_lo[1], d.box_lo[2]), (dxr,) * 3)], share)
         vel = np.zeros_like(pos)
-        vel[:nl, 0], vel[nl:, 0] = p.v_left, p.v_right
-        mass = np.full(pos.shape[0], p.rho_left * dxl**dim)
-        out = {"pos": pos, "vel": vel, "mass": mass}
+        vel[:, 0] = np.array([p.v_left, p.v_right])[which]
+        out = {"pos": pos, "vel": vel, "mass": np.full(pos.shape[0], p.rho_left * dxl**dim)}
         if scene.energy_equation:
-            u = np.empty(pos.shape[0])
-            u[:nl] = internal_energy(scene, p.p_left, p.rho_left)
-            u[nl:] = internal_energy(scene, p.p_right, p.rho_right)
-            out["u"] = u
-        return out
-
+            out["u"] = internal_energy(scene, np.array([p.p_left, p.p_right]),
+                                       np.array([p.rho_left, p.rho_right]))[which]
+        return with_ids(out, lo)
 
 class Sedov:
     """Point explosion: energy E put into the particles near the centre of a
@@ -137,33 +109,44 @@ class Sedov:
         return [GlassRequest(p.n**3)] if p.base == "glass" and scene.domain.dim == 3 else []
 
     @staticmethod
-    def generate(p: "Sedov.Params", scene) -> dict:
+    def generate(p: "Sedov.Params", scene, share: Share = WHOLE) -> dict:
         d = scene.domain
         if not scene.energy_equation:
             raise SceneError("initial.kind = 'sedov' needs an energy equation ([eos] kind = 'ideal')")
-        width = np.array(d.box_hi) - np.array(d.box_lo)
-        dx = width[0] / p.n
-        n_axes = tuple(p.n if k < d.dim else 0 for k in range(3))
-        if p.base == "glass":
-            from parsph.ics.glass import glass
+        if p.base == "glass" and d.dim != 3:
+            raise SceneError("initial.base = 'glass' is 3D only")
+        dx = (d.box_hi[0] - d.box_lo[0]) / p.n
+        n = p.n ** d.dim
+        lo, hi = share.rows(n)
+        mass = p.rho * dx**d.dim
+        # E is shared in proportion to the kernel weights: their sum over all
+        # particles is streamed, the same on every rank
+        w_sum = chunk_sum(lambda a, b: _sedov_weights(p, scene, a, b)[1], n)
+        pos, w = _sedov_weights(p, scene, lo, hi)
+        u = p.u_ambient + p.energy * w / (w_sum * mass)
+        return with_ids({"pos": pos, "vel": np.zeros_like(pos),
+                         "mass": np.full(hi - lo, mass), "u": u}, lo)
 
-            if d.dim != 3:
-                raise SceneError("initial.base = 'glass' is 3D only")
-            pos = np.array(d.box_lo) + glass(p.n**3) * width[0]
-        else:
-            pos = lattice(n_axes, d.box_lo, (dx,) * 3)
-        centre = np.array([0.5 * (d.box_lo[k] + d.box_hi[k]) if k < d.dim else 0.0
-                           for k in range(3)])
-        mass = np.full(pos.shape[0], p.rho * dx**d.dim)
-        r = np.linalg.norm(pos - centre, axis=1)
-        # the kernel's shape at r / h: its 1 / h^dim cancels below and, for a wide
-        # kernel (h_inject ~ 1e100), would underflow to zero weights everywhere
-        w = kernel_w_array(r / (p.h_inject * dx), 1.0, d.dim, kernel_norm(CUBIC, d.dim),
-                           CUBIC) * mass
-        u = np.full(pos.shape[0], p.u_ambient)
-        u += p.energy * w / (w.sum() * mass)
-        return {"pos": pos, "vel": np.zeros_like(pos), "mass": mass, "u": u}
 
+def _sedov_weights(p: "Sedov.Params", scene, a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows a..b of the Sedov particles and their injection weights."""
+    d = scene.domain
+    width = d.box_hi[0] - d.box_lo[0]
+    dx = width / p.n
+    if p.base == "glass":
+        from parsph.ics.glass import glass
+
+        pos = np.array(d.box_lo) + glass(p.n**3, lo=a, hi=b) * width
+    else:
+        pos = lattice(tuple(p.n if k < d.dim else 0 for k in range(3)), d.box_lo, (dx,) * 3,
+                      a, b)
+    centre = np.array([0.5 * (d.box_lo[k] + d.box_hi[k]) if k < d.dim else 0.0
+                       for k in range(3)])
+    r = np.linalg.norm(pos - centre, axis=1)
+    # the kernel's shape at r / h: its 1 / h^dim cancels in u and, for a wide
+    # kernel (h_inject ~ 1e100), would underflow to zero weights everywhere
+    w = kernel_w_array(r / (p.h_inject * dx), 1.0, d.dim, kernel_norm(CUBIC, d.dim), CUBIC)
+    return pos, w
 
 class CollidingStreams:
     """Two uniform slabs meeting head-on at x = 0 with speeds +-mach * c_s
@@ -180,26 +163,24 @@ class CollidingStreams:
         n: int = param(20, "lattice points along x per stream", min=2)
 
     @staticmethod
-    def generate(p: "CollidingStreams.Params", scene) -> dict:
+    def generate(p: "CollidingStreams.Params", scene, share: Share = WHOLE) -> dict:
         d = scene.domain
         if d.periodic[0]:
             raise SceneError("initial.kind = 'colliding_streams' needs domain.periodic[0] = false")
         dx = p.length / p.n
         ny, nz = _cross_section(scene, dx, "stream")
-        left = lattice((p.n, ny, nz), (-p.length, d.box_lo[1], d.box_lo[2]), (dx,) * 3)
-        right = lattice((p.n, ny, nz), (0.0, d.box_lo[1], d.box_lo[2]), (dx,) * 3)
-        pos = np.concatenate([left, right])
+        pos, which, lo = lattice_slabs([((p.n, ny, nz), (-p.length, d.box_lo[1], d.box_lo[2]),
+                                         (dx,) * 3),
+                                        ((p.n, ny, nz), (0.0, d.box_lo[1], d.box_lo[2]),
+                                         (dx,) * 3)], share)
         vel = np.zeros_like(pos)
         speed = p.mach * p.cs
-        vel[: left.shape[0], 0] = speed
-        vel[left.shape[0]:, 0] = -speed
-        mass = np.full(pos.shape[0], p.rho * dx**d.dim)
-        out = {"pos": pos, "vel": vel, "mass": mass}
+        vel[:, 0] = np.array([speed, -speed])[which]
+        out = {"pos": pos, "vel": vel, "mass": np.full(pos.shape[0], p.rho * dx**d.dim)}
         if scene.energy_equation:
             g = scene.eos.gamma
             out["u"] = np.full(pos.shape[0], p.cs**2 / (g * (g - 1.0)))
-        return out
-
+        return with_ids(out, lo)
 
 class Lattice:
     """Uniform periodic box: a cubic lattice with a small random displacement
@@ -217,23 +198,23 @@ class Lattice:
         seed: int = param(1, "random seed", min=0)
 
     @staticmethod
-    def generate(p: "Lattice.Params", scene) -> dict:
+    def generate(p: "Lattice.Params", scene, share: Share = WHOLE) -> dict:
         d = scene.domain
-        rng = np.random.default_rng(p.seed)
-        width = np.array(d.box_hi) - np.array(d.box_lo)
-        dx = width[0] / p.n
-        pos = lattice(tuple(p.n if k < d.dim else 0 for k in range(3)), d.box_lo, (dx,) * 3)
+        dx = (d.box_hi[0] - d.box_lo[0]) / p.n
+        shape = tuple(p.n if k < d.dim else 0 for k in range(3))
+        lo, hi = share.rows(lattice_size(shape))
+        pos = lattice(shape, d.box_lo, (dx,) * 3, lo, hi)
         active = np.arange(3) < d.dim
-        pos += rng.uniform(-p.jitter, p.jitter, pos.shape) * dx * active
-        lo, hi = np.array(d.box_lo), np.array(d.box_hi)
-        per = np.array(d.periodic)
-        pos = np.where(per, lo + np.mod(pos - lo, hi - lo), pos)
-        vel = rng.normal(0.0, p.v_rms, pos.shape) * active if p.v_rms > 0 else np.zeros_like(pos)
-        out = {"pos": pos, "vel": vel, "mass": np.full(pos.shape[0], p.rho * dx**d.dim)}
+        # the jitter is default_rng(seed).uniform(-jitter, jitter, (n, 3)), row by row
+        pos += (-p.jitter + 2.0 * p.jitter * uniforms(p.seed, 0, lo, hi, 3)) * dx * active
+        box_lo, box_hi = np.array(d.box_lo), np.array(d.box_hi)
+        pos = np.where(np.array(d.periodic), box_lo + np.mod(pos - box_lo, box_hi - box_lo), pos)
+        vel = p.v_rms * normals(p.seed, 1, lo, hi, 3) * active if p.v_rms > 0 else \
+            np.zeros_like(pos)
+        out = {"pos": pos, "vel": vel, "mass": np.full(hi - lo, p.rho * dx**d.dim)}
         if scene.energy_equation:
-            out["u"] = np.full(pos.shape[0], p.u)
-        return out
-
+            out["u"] = np.full(hi - lo, p.u)
+        return with_ids(out, lo)
 
 class RandomSphere:
     """Particles drawn uniformly in a ball, with random velocities and
@@ -253,26 +234,24 @@ class RandomSphere:
         seed: int = param(1, "random seed", min=0)
 
     @staticmethod
-    def generate(p: "RandomSphere.Params", scene) -> dict:
+    def generate(p: "RandomSphere.Params", scene, share: Share = WHOLE) -> dict:
         dim = scene.domain.dim
-        rng = np.random.default_rng(p.seed)
-        pos = np.zeros((p.n, 3))
-        k = 0
-        while k < p.n:
-            x = rng.uniform(-1.0, 1.0, (p.n, dim))
-            x = x[np.sum(x * x, axis=1) < 1.0][: p.n - k]
-            pos[k:k + x.shape[0], :dim] = x * p.radius
-            k += x.shape[0]
+        lo, hi = share.rows(p.n)
+        # uniform in the ball without rejection (so that each particle's draws are its
+        # own): an isotropic direction (normalised normals) at radius u^(1/dim)
+        x = normals(p.seed, 0, lo, hi, dim)
+        x *= (uniforms(p.seed, 1, lo, hi, 1) ** (1.0 / dim) / np.linalg.norm(x, axis=1)[:, None])
+        pos = np.zeros((hi - lo, 3))
+        pos[:, :dim] = x * p.radius
         vel = np.zeros_like(pos)
-        vel[:, :dim] = rng.normal(0.0, p.v_rms, (p.n, dim))
+        vel[:, :dim] = p.v_rms * normals(p.seed, 2, lo, hi, dim)
         if dim >= 2:
             vel[:, 0] -= p.rotation * pos[:, 1]
             vel[:, 1] += p.rotation * pos[:, 0]
-        out = {"pos": pos, "vel": vel, "mass": np.full(p.n, p.mass / p.n)}
+        out = {"pos": pos, "vel": vel, "mass": np.full(hi - lo, p.mass / p.n)}
         if scene.energy_equation:
-            out["u"] = p.u * rng.uniform(0.5, 1.5, p.n)
-        return out
-
+            out["u"] = p.u * (0.5 + uniforms(p.seed, 3, lo, hi, 1)[:, 0])
+        return with_ids(out, lo)
 
 class Noh:
     """Noh (1987) implosion: a uniform cold ball of gas falling in at speed v0
@@ -293,16 +272,25 @@ class Noh:
         seed: int = param(1, "seed of the random lattice orientation", min=0)
 
     @staticmethod
-    def generate(p: "Noh.Params", scene) -> dict:
-        from parsph.ics.gravitating import lattice_ball
-
+    def generate(p: "Noh.Params", scene, share: Share = WHOLE) -> dict:
         if scene.domain.dim != 3 or any(scene.domain.periodic):
             raise SceneError("initial.kind = 'noh' is a 3D, open-boundary test: set dim = 3 and "
                              "no periodic axis")
         if not scene.energy_equation:
             raise SceneError("initial.kind = 'noh' needs an energy equation ([eos] kind = 'ideal')")
-        pos = lattice_ball(p.n, p.seed) * p.radius
+        lo, hi = share.rows(p.n)
+        pos = lattice_ball(p.n, p.seed, lo, hi) * p.radius
         r = np.linalg.norm(pos, axis=1)
         vel = -p.v0 * pos / np.where(r > 0, r, 1.0)[:, None]
-        mass = np.full(p.n, p.rho * 4.0 / 3.0 * math.pi * p.radius**3 / p.n)
-        return {"pos": pos, "vel": vel, "mass": mass, "u": np.full(p.n, p.u)}
+        mass = np.full(hi - lo, p.rho * 4.0 / 3.0 * math.pi * p.radius**3 / p.n)
+        return with_ids({"pos": pos, "vel": vel, "mass": mass, "u": np.full(hi - lo, p.u)}, lo)
+
+
+def lattice_slabs(slabs: list[tuple], share: Share) -> tuple[np.ndarray, np.ndarray, int]:
+    """This share's rows of lattices (shape, origin, spacing) one after the other:
+    their positions, the slab of each row, the first global row."""
+    counts = [lattice_size(shape) for shape, _, _ in slabs]
+    lo, hi = share.rows(sum(counts))
+    parts = [lattice(*slab, a, b) for slab, (a, b) in zip(slabs, segments(counts, lo, hi))]
+    which = np.concatenate([np.full(len(x), i) for i, x in enumerate(parts)])
+    return np.concatenate(parts), which, lo

@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 
 from parsph.errors import SceneError
+from parsph.ics.share import WHOLE, Share, uniforms, with_ids
 from parsph.params import param
 
 #: how to make what a generator finds missing (one line, for the error message)
@@ -61,13 +62,15 @@ def missing(what: str, path: Path) -> SceneError:
                       f"(no {path}): {PREPARE_HINT}")
 
 
-def glass(n: int, n_neigh: int = 50, seed: int = 1) -> np.ndarray:
-    """The stored glass (positions in [0, 1)^3, in particle-ID order)."""
+def glass(n: int, n_neigh: int = 50, seed: int = 1, lo: int = 0,
+          hi: int | None = None) -> np.ndarray:
+    """Rows lo..hi (default: all) of the stored glass (positions in [0, 1)^3, in
+    particle-ID order), read as one hyperslab."""
     req = GlassRequest(n, n_neigh, seed)
     if not req.path.exists():
         raise missing(req.describe(), req.path)
     with h5py.File(req.path, "r") as f:
-        return f["Coordinates"][...]
+        return f["Coordinates"][lo:n if hi is None else hi]
 
 
 def write_glass(path: Path, pos: np.ndarray, noise: list[float]) -> None:
@@ -94,9 +97,9 @@ class RandomBox:
         seed: int = param(1, "random seed", min=0)
 
     @staticmethod
-    def generate(p: "RandomBox.Params", scene) -> dict:
-        return _fill_box(np.random.default_rng(p.seed).uniform(size=(p.n, 3)), p, scene,
-                         RandomBox.kind)
+    def generate(p: "RandomBox.Params", scene, share: Share = WHOLE) -> dict:
+        lo, hi = share.rows(p.n)  # rows of default_rng(seed).uniform(size=(n, 3))
+        return _fill_box(uniforms(p.seed, 0, lo, hi, 3), p, scene, RandomBox.kind, lo)
 
 
 class Glass:
@@ -118,21 +121,23 @@ class Glass:
         return [GlassRequest(p.n, p.n_neigh, p.seed)]
 
     @staticmethod
-    def generate(p: "Glass.Params", scene) -> dict:
-        return _fill_box(glass(p.n, p.n_neigh, p.seed), p, scene, Glass.kind)
+    def generate(p: "Glass.Params", scene, share: Share = WHOLE) -> dict:
+        lo, hi = share.rows(p.n)
+        return _fill_box(glass(p.n, p.n_neigh, p.seed, lo, hi), p, scene, Glass.kind, lo)
 
 
-def _fill_box(unit: np.ndarray, p, scene, kind: str) -> dict:
+def _fill_box(unit: np.ndarray, p, scene, kind: str, lo: int) -> dict:
+    """Rows lo.. of p.n particles from their unit-cube positions."""
     d = scene.domain
-    lo, hi = np.array(d.box_lo), np.array(d.box_hi)
-    width = hi - lo
+    box_lo, box_hi = np.array(d.box_lo), np.array(d.box_hi)
+    width = box_hi - box_lo
     if d.dim != 3 or not all(d.periodic) or not np.allclose(width, width[0]):
         raise SceneError(f"initial.kind = '{kind}' fills a "
                          "periodic cube: set dim = 3, periodic = [true, true, true] and equal "
                          "box sides")
-    pos = lo + unit * width[0]
+    pos = box_lo + unit * width[0]
     out = {"pos": pos, "vel": np.zeros_like(pos),
-           "mass": np.full(pos.shape[0], p.rho * width[0] ** 3 / pos.shape[0])}
+           "mass": np.full(pos.shape[0], p.rho * width[0] ** 3 / p.n)}
     if scene.energy_equation:
         out["u"] = np.full(pos.shape[0], p.u)
-    return out
+    return with_ids(out, lo)

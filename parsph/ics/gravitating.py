@@ -1,6 +1,8 @@
-"""Self-gravitating initial conditions: Evrard's collapse, a Plummer sphere,
-a polytrope in hydrostatic equilibrium. Radial profiles are made by radial
-stretching of a uniform lattice ball (equal masses), never by unequal masses.
+"""Self-gravitating initial conditions: Evrard's collapse and a polytrope in
+hydrostatic equilibrium (the Plummer sphere is :mod:`parsph.ics.plummer`).
+Radial profiles are made by radial stretching of a uniform ball sorted by
+radius (equal masses), never by unequal masses: a particle's index is its
+radius rank, so its stretched radius needs no other particle.
 
 A glass ball and a relaxed star are read from the store: each generator
 declares them in ``requirements(params, scene)``, and :mod:`parsph.prepare`
@@ -9,28 +11,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.glass import GlassRequest, glass
+from parsph.ics.lattice import lattice_ball
 from parsph.ics.relax import RelaxedStarRequest, relaxation_scene, relaxed_polytrope
+from parsph.ics.share import WHOLE, Share, with_ids
 from parsph.ics.star_model import read_model, star_request
 from parsph.params import param
-
-
-def lattice_ball(n_target: int, seed: int) -> np.ndarray:
-    """About n_target points of a cubic lattice inside the unit ball, randomly
-    rotated (so no axis is special), sorted by radius."""
-    side = (6.0 * n_target / math.pi) ** (1.0 / 3.0)
-    k = int(math.ceil(side / 2.0)) + 1
-    g = (np.arange(-k, k + 1) + 0.5) / (side / 2.0)
-    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    r = np.linalg.norm(pos, axis=1)
-    pos = pos[np.argsort(r, kind="stable")][:n_target]
-    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    pos = pos @ q.T
-    return pos / np.linalg.norm(pos, axis=1).max() * (1.0 - 0.5 / n_target ** (1 / 3))
 
 
 def glass_ball_request(n_target: int, seed: int) -> GlassRequest:
@@ -38,19 +29,31 @@ def glass_ball_request(n_target: int, seed: int) -> GlassRequest:
     return GlassRequest(int(math.ceil(n_target * 6.0 / math.pi * 1.1)), seed=seed)
 
 
-def glass_ball(n_target: int, seed: int) -> np.ndarray:
-    """n_target points of a relaxed glass inside the unit ball, sorted by radius:
-    the ball is cut from a stored glass cube (see :mod:`parsph.ics.glass`)."""
+def glass_ball(n_target: int, seed: int, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    """Rows lo..hi (default: all) of the n_target points of a relaxed glass inside the
+    unit ball, sorted by radius: the ball is cut from a stored glass cube (see
+    :mod:`parsph.ics.glass`). The one ball not made by index: the radius rank of a
+    glass point needs the radii of the whole cube, so the whole ball is made (once
+    per process and file) and this share's rows are copied out of it."""
+    req = glass_ball_request(n_target, seed)
+    stamp = req.path.stat().st_mtime_ns if req.path.exists() else None
+    return _whole_glass_ball(n_target, seed, str(req.path), stamp)[lo:hi].copy()
+
+
+@lru_cache(maxsize=4)
+def _whole_glass_ball(n_target: int, seed: int, path: str, stamp: int | None) -> np.ndarray:
     req = glass_ball_request(n_target, seed)
     cube = glass(req.n, req.n_neigh, req.seed) - 0.5
     r = np.linalg.norm(cube, axis=1)
     order = np.argsort(r, kind="stable")[:n_target]
-    pos = cube[order]
-    return pos / r[order[-1]] * (1.0 - 0.5 / n_target ** (1 / 3))
+    pos = cube[order] / r[order[-1]] * (1.0 - 0.5 / n_target ** (1 / 3))
+    pos.setflags(write=False)
+    return pos
 
 
-def ball(base: str, n: int, seed: int) -> np.ndarray:
-    return glass_ball(n, seed) if base == "glass" else lattice_ball(n, seed)
+def ball(base: str, n: int, seed: int, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    """Rows lo..hi of the uniform ball of n points sorted by radius (glass or lattice)."""
+    return glass_ball(n, seed, lo, hi) if base == "glass" else lattice_ball(n, seed, lo, hi)
 
 
 def ball_requirements(base: str, n: int, seed: int) -> list:
@@ -58,13 +61,14 @@ def ball_requirements(base: str, n: int, seed: int) -> list:
     return [glass_ball_request(n, seed)] if base == "glass" else []
 
 
-def stretch(pos: np.ndarray, radius_of_fraction) -> np.ndarray:
-    """Move each point of a ball sorted by radius along its direction, so that
-    the k-th of n points, which carries the enclosed mass fraction
-    f = (k + 1/2) / n, lands at radius_of_fraction(f)."""
-    n = pos.shape[0]
+def stretch(pos: np.ndarray, radius_of_fraction, n: int | None = None, lo: int = 0) -> np.ndarray:
+    """Move each point of rows lo.. of a ball of n points sorted by radius (default:
+    the whole ball) along its direction, so that the k-th point, which carries the
+    enclosed mass fraction f = (k + 1/2) / n, lands at radius_of_fraction(f): the
+    row's index is its radius rank, so no row needs the others."""
+    n = pos.shape[0] if n is None else n
     r = np.linalg.norm(pos, axis=1)
-    f = (np.arange(n) + 0.5) / n
+    f = (lo + np.arange(pos.shape[0]) + 0.5) / n
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = np.where(r > 0, radius_of_fraction(f) / r, 0.0)
     return pos * scale[:, None]
@@ -98,59 +102,15 @@ class Evrard:
         return ball_requirements(p.base, p.n, p.seed)
 
     @staticmethod
-    def generate(p: "Evrard.Params", scene) -> dict:
+    def generate(p: "Evrard.Params", scene, share: Share = WHOLE) -> dict:
         _require_gravity(scene, "evrard")
+        lo, hi = share.rows(p.n)
         # M(<r) = M (r/R)^2
-        pos = stretch(ball(p.base, p.n, p.seed), lambda f: np.sqrt(f)) * p.radius
-        out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n)}
+        pos = stretch(ball(p.base, p.n, p.seed, lo, hi), np.sqrt, p.n, lo) * p.radius
+        out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(hi - lo, p.mass / p.n)}
         if scene.energy_equation:
-            out["u"] = np.full(p.n, p.u0 * scene.gravity.G * p.mass / p.radius)
-        return out
-
-
-class Plummer:
-    """Plummer sphere in equilibrium (Aarseth, Henon & Wielen 1974), N-body
-    units G = M = 1, scale length 3 pi / 16 (total energy -1/4), centred."""
-
-    kind = "plummer"
-
-    @dataclass(frozen=True)
-    class Params:
-        n: int = param(2000, "number of particles", min=2)
-        r_max: float = param(10.0, "cut-off radius in units of the scale length", min=1.0)
-        seed: int = param(1, "random seed", min=0)
-
-    @staticmethod
-    def generate(p: "Plummer.Params", scene) -> dict:
-        _require_gravity(scene, "plummer")
-        rng = np.random.default_rng(p.seed)
-        a = 3.0 * math.pi / 16.0
-        x_max = (1.0 + 1.0 / p.r_max**2) ** -1.5
-        X = rng.uniform(0.0, x_max, p.n)
-        r = a / np.sqrt(X ** (-2.0 / 3.0) - 1.0)
-        pos = _isotropic(rng, p.n) * r[:, None]
-        q = np.empty(p.n)
-        k = 0
-        while k < p.n:  # rejection sampling of q = v / v_esc from q^2 (1 - q^2)^(7/2)
-            x = rng.uniform(0.0, 1.0, 2 * p.n)
-            y = rng.uniform(0.0, 0.1, 2 * p.n)
-            ok = x[y < x**2 * (1.0 - x**2) ** 3.5][: p.n - k]
-            q[k:k + ok.size] = ok
-            k += ok.size
-        v_esc = math.sqrt(2.0) * (1.0 + (r / a) ** 2) ** -0.25 / math.sqrt(a)
-        vel = _isotropic(rng, p.n) * (q * v_esc)[:, None]
-        pos -= pos.mean(axis=0)
-        vel -= vel.mean(axis=0)
-        out = {"pos": pos, "vel": vel, "mass": np.full(p.n, 1.0 / p.n)}
-        if scene.energy_equation:
-            raise SceneError("initial.kind = 'plummer' is a gravity-only N-body model: "
-                             "remove [hydro] and [eos]")
-        return out
-
-
-def _isotropic(rng, n: int) -> np.ndarray:
-    v = rng.normal(size=(n, 3))
-    return v / np.linalg.norm(v, axis=1)[:, None]
+            out["u"] = np.full(hi - lo, p.u0 * scene.gravity.G * p.mass / p.radius)
+        return with_ids(out, lo)
 
 
 class Polytrope:
@@ -195,9 +155,10 @@ class Polytrope:
         return body_requirements(p, scene)
 
     @staticmethod
-    def generate(p: "Polytrope.Params", scene) -> dict:
+    def generate(p: "Polytrope.Params", scene, share: Share = WHOLE) -> dict:
         _require_gravity(scene, "polytrope")
-        out = polytrope_body(p, scene)
+        lo, hi = share.rows(p.n)
+        out = with_ids(polytrope_body(p, scene, lo, hi), lo)
         if p.breathe:
             radius = star_radius(p, scene)
             v_unit = math.sqrt(scene.gravity.G * p.mass / radius)
@@ -259,43 +220,47 @@ def body_requirements(p: "Polytrope.Params", scene) -> list:
     return ball_requirements(p.base, p.n, p.seed)
 
 
-def polytrope_body(p: "Polytrope.Params", scene) -> dict:
-    """pos, vel (at rest), mass and (with an energy equation) u of one star centred
-    on the origin, relaxed if ``p.relax > 0``: a Lane-Emden polytrope, or the
-    star's stored model (:func:`model_body`)."""
+def polytrope_body(p: "Polytrope.Params", scene, lo: int = 0, hi: int | None = None) -> dict:
+    """pos, vel (at rest), mass and (with an energy equation) u of rows lo..hi
+    (default: all) of one star centred on the origin, relaxed if ``p.relax > 0``:
+    a Lane-Emden polytrope, or the star's stored model (:func:`model_body`)."""
     from parsph.analysis.lane_emden import solve
 
+    hi = p.n if hi is None else hi
     if _star_request(p, scene) is not None:
-        return model_body(p, scene)
+        return model_body(p, scene, lo, hi)
     le = solve(p.index)
     alpha, rho_c, K = le.scaled(p.mass, p.radius, scene.gravity.G)
     _check_polytrope_eos(scene, K, p.index)
     if p.relax > 0:
-        star = relaxed_polytrope(relaxation_request(p, scene, K))
+        star = relaxed_polytrope(relaxation_request(p, scene, K), lo, hi)
         pos, rho = star["pos"], star["rho"]
     else:
         frac = le.mass_fraction(le.xi)
-        pos = stretch(ball(p.base, p.n, p.seed), lambda f: np.interp(f, frac, le.xi) * alpha)
+        pos = stretch(ball(p.base, p.n, p.seed, lo, hi),
+                      lambda f: np.interp(f, frac, le.xi) * alpha, p.n, lo)
         theta = np.interp(np.linalg.norm(pos, axis=1) / alpha, le.xi, le.theta)
         rho = rho_c * np.maximum(theta, 1e-6) ** p.index
-    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n)}
+    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(hi - lo, p.mass / p.n)}
     if scene.energy_equation:
         out["u"] = K * rho ** (1.0 / p.index) / (scene.eos.gamma - 1.0)
     return out
 
 
-def model_body(p: "Polytrope.Params", scene) -> dict:
+def model_body(p: "Polytrope.Params", scene, lo: int = 0, hi: int | None = None) -> dict:
     """A star from its hydrostatic model: the ball stretched to the model's M(<r)
     (or the relaxed star), u on the model's adiabat at the model's density at each
     particle's radius (or at the relaxed SPH density, as for a polytrope)."""
     model = read_model(_star_request(p, scene))
     if p.relax > 0:
-        star = relaxed_polytrope(relaxation_request(p, scene, radius=star_radius(p, scene)))
+        star = relaxed_polytrope(relaxation_request(p, scene, radius=star_radius(p, scene)),
+                                 lo, hi)
         pos, rho = star["pos"], star["rho"]
     else:
-        pos = stretch(ball(p.base, p.n, p.seed), model.radius_of_fraction)
+        hi = p.n if hi is None else hi
+        pos = stretch(ball(p.base, p.n, p.seed, lo, hi), model.radius_of_fraction, p.n, lo)
         rho = model.rho_at(np.linalg.norm(pos, axis=1))
-    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(p.n, p.mass / p.n)}
+    out = {"pos": pos, "vel": np.zeros_like(pos), "mass": np.full(pos.shape[0], p.mass / p.n)}
     if scene.energy_equation:
         out["u"] = model.u_of_rho(rho)
     return out

@@ -107,13 +107,14 @@ class RelaxedStarRequest:
                 f"(t_relax {raw['run']['t_end']:.4g}, damping time {self.t_damp:.4g})")
 
 
-def relaxed_polytrope(req: RelaxedStarRequest) -> dict:
-    """The stored relaxed star: ``pos`` and ``rho`` in particle-ID order."""
+def relaxed_polytrope(req: RelaxedStarRequest, lo: int = 0, hi: int | None = None) -> dict:
+    """Rows lo..hi (default: all) of the stored relaxed star, ``pos`` and ``rho``
+    in particle-ID order, read as hyperslabs."""
     path = req.path
     if not path.exists():
         raise missing(req.describe(), path)
     with h5py.File(path, "r") as f:
-        return {"pos": f["Coordinates"][...], "rho": f["Density"][...]}
+        return {"pos": f["Coordinates"][lo:hi], "rho": f["Density"][lo:hi]}
 
 
 def write_relaxed(req: RelaxedStarRequest, out: dict) -> None:

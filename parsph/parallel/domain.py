@@ -103,10 +103,14 @@ class Domain:
 
     def owned_offset(self) -> int:
         """Where this rank's slab starts in a global array: exclusive scan of the counts."""
+        return self.offset_of(self.owned_count())
+
+    def offset_of(self, count: int) -> int:
+        """The sum of ``count`` over the lower ranks (exclusive scan)."""
         if self.size == 1:
             return 0
         self._note("exscan", 8, 8)
-        off = self.comm.exscan(self.owned_count(), op=MPI.SUM)
+        off = self.comm.exscan(int(count), op=MPI.SUM)
         return 0 if off is None else int(off)
 
     def n_total(self) -> int:
@@ -195,6 +199,20 @@ class Domain:
         row = arr.itemsize * int(np.prod(arr.shape[1:], dtype=np.int64))
         self._count_p2p(np.delete(send_counts, me) * row, np.delete(recv_counts, me) * row)
         return out
+
+    def send_packed(self, arrays: list[np.ndarray], send_counts: np.ndarray,
+                    recv_counts: np.ndarray) -> list[np.ndarray]:
+        """:meth:`send_rows` of several arrays with the same rows (any dtypes) in one
+        message per rank pair: each row's bytes side by side, split again on arrival."""
+        if not arrays:
+            return []
+        widths = [a.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) for a in arrays]
+        packed = np.concatenate([np.ascontiguousarray(a).view(np.uint8).reshape(a.shape[0], w)
+                                 for a, w in zip(arrays, widths)], axis=1)
+        got = self.send_rows(packed, send_counts, recv_counts)
+        edges = np.concatenate(([0], np.cumsum(widths)))
+        return [np.ascontiguousarray(got[:, edges[i]:edges[i + 1]]).view(a.dtype)
+                .reshape((got.shape[0],) + a.shape[1:]) for i, a in enumerate(arrays)]
 
     def send_arrays(self, to: dict[int, np.ndarray], sources: list[int],
                     dtype, tail: tuple = ()) -> dict[int, np.ndarray]:

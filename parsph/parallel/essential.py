@@ -130,8 +130,8 @@ class GravityExchange:
                             size, theta, criterion, alpha, G, kernel)
         (nodes, cn), (ints, _), (parts, cp) = send
         recv = self.domain.alltoall_counts(np.column_stack([cn, cp]))
-        got = [dom.send_rows(nodes, cn, recv[:, 0]), dom.send_rows(ints, cn, recv[:, 0]),
-               dom.send_rows(parts, cp, recv[:, 1])]
+        got = dom.send_packed([nodes, ints], cn, recv[:, 0]) + \
+            [dom.send_rows(parts, cp, recv[:, 1])]
         return self._assemble(top, tt, f, roots, own_top, pos, mass, hg, hlo, hhi, hgmax, M,
                               com, Q, size, got, every, tl)
 

@@ -171,14 +171,12 @@ class Halo:
         self.n_ghosts = int(self.recv_counts.sum())
 
     def send(self, fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The ghost rows of each own-row array in ``fields`` (point to point)."""
+        """The ghost rows of each own-row array in ``fields`` (point to point, all
+        fields in one message per rank pair)."""
         order = np.concatenate(self.lists) if self.lists else np.empty(0, np.int64)
-        out = {}
-        for name, arr in fields.items():
-            view = arr.view(np.int64) if arr.dtype == np.uint64 else arr
-            got = self.domain.send_rows(view[order], self.send_counts, self.recv_counts)
-            out[name] = got.view(arr.dtype)
-        return out
+        got = self.domain.send_packed([arr[order] for arr in fields.values()],
+                                      self.send_counts, self.recv_counts)
+        return dict(zip(fields, got))
 
     def reduce_min(self, ghost_values: np.ndarray, own_values: np.ndarray) -> None:
         """The reverse of :meth:`send` (point to point): each rank returns the values

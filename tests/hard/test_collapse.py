@@ -68,9 +68,12 @@ def free_fall_radius(t: float) -> float:
 def test_pressure_free_sphere(run, tmp_path):
     """Uniform dust sphere (gravity only, kernel softening), 2000 particles at
     rest, to 85% of the free-fall time t_ff = pi / (2 sqrt 2): the half-mass
-    radius follows the analytic collapse to 3% (measured +0.4% at r/r0 = 0.448),
-    dt shrinks smoothly (measured largest one-step shrink 1.07) and
-    E_tot_int holds to 1e-3 (measured 1.8e-4; E_tot drifts 14% as h shrinks)."""
+    radius follows the analytic collapse (r/r0 = 0.448) to 7%, dt shrinks
+    smoothly (largest one-step shrink below 1.5) and E_tot_int holds to 1e-3
+    (E_tot drifts 14% as h shrinks). The 7% is the reach of the start's Poisson
+    noise, which grows in a cold collapse: seeds 1, 2, 3 of the random sphere
+    give +5.9%, +2.8%, +0.5% (always behind the analytic curve: noise and
+    softening both slow the collapse); a 10% error in G would move r50 by ~20%."""
     t_ff = math.pi / (2 * math.sqrt(2))
     t_end = 0.85 * t_ff
     sets = ["initial.kind=random_sphere", "initial.n=2000", "initial.v_rms=0.0",
@@ -81,7 +84,7 @@ def test_pressure_free_sphere(run, tmp_path):
     d = diagnostics(tmp_path)
     r50 = np.median(np.linalg.norm(sim.store["pos"], axis=1))
     expect = r0 * free_fall_radius(t_end)
-    assert abs(r50 / expect - 1) < 0.03, (r50, expect)
+    assert abs(r50 / expect - 1) < 0.07, (r50, expect)
     assert np.all(np.isfinite(sim.store["pos"])) and np.all(np.isfinite(sim.store["vel"]))
     assert largest_shrink(d) < 1.5
     assert np.max(np.abs(d["E_tot_int"] / d["E_tot_int"][0] - 1)) < 1e-3
