@@ -147,7 +147,7 @@ def run_cli(tmp_path, capsys, scene: dict | str, sets=()) -> tuple[int, str]:
      [], "initial.kind = {}: allowed one of 'colliding_streams', "),
     # before: OverflowError formatting a count beyond a float's range
     ("colliding_streams", ["initial.n=24", "domain.box_hi=[0.5,1e300,1e300]"],
-     "a lattice of 24 x ~4e301 x ~4e301 = ~5e604 particles is beyond one machine's memory"),
+     "a lattice of 24 x ~4e301 x ~4e301 = ~5e604 particles is beyond the 1e11 a run can hold"),
     # before: the message cut at the ': ' inside the value's repr
     ("sod", ["units.length={a = 1}"], "units.length = {'a': 1}: expected a string or "
                                       "expected a number"),

@@ -54,27 +54,34 @@ def declared_fields(scene, effects, integrator) -> list[str]:
 def initial_store(scene, fields: list[str], wrap, domain: Domain) -> ParticleStore:
     """This rank's share of the scene's initial particles, generated alone (IDs:
     the generation index). A SceneError found on some ranks only (a bad value in
-    one rank's rows of an IC file) is raised on every rank, the lowest rank's,
-    so that no rank is left waiting in the next collective."""
-    gen = GENERATORS[scene.initial_kind]
-    data, error = None, None
+    one rank's rows of an IC file, a share too large for a rank's memory) is
+    raised on every rank, the lowest rank's, so that no rank is left waiting in
+    the next collective."""
+    store, error = None, None
     try:
-        data = gen.generate(scene.initial, scene, Share(domain.rank, domain.size))
+        store = _generated(scene, fields, Share(domain.rank, domain.size))
     except SceneError as exc:
         error = str(exc)
+    except MemoryError as exc:
+        error = (f"the initial conditions do not fit in this rank's memory ({exc}); every "
+                 f"rank makes only its own share: run on more ranks (here {domain.size})")
     errors = [e for e in domain.allgather(error) if e is not None]
     if errors:
         raise SceneError(errors[0])
     if scene.initial_kind == FromFile.kind:  # IDs from a file: may repeat across ranks
-        lo = domain.offset_of(data["pos"].shape[0])
-        first = first_duplicate(domain, data["id"], lo)
+        first = first_duplicate(domain, store["id"], domain.offset_of(store.n))
         if first is not None:
             raise SceneError(duplicate_message(scene.initial, first))
+    wrap(store["pos"])
+    return store
+
+
+def _generated(scene, fields: list[str], share: Share) -> ParticleStore:
+    data = GENERATORS[scene.initial_kind].generate(scene.initial, scene, share)
     store = ParticleStore(data["pos"].shape[0], fields)
     for k, v in data.items():
         store[k] = v
     store["cost"] = 1
-    wrap(store["pos"])
     return store
 
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.gravitating import _require_gravity, ball, ball_requirements, stretch
-from parsph.ics.share import WHOLE, Share, chunk_mean, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, chunk_mean, with_ids
 from parsph.params import param
 
 
@@ -76,7 +76,7 @@ class RotatingCloud:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(8000, "number of particles", min=10)
+        n: int = param(8000, "number of particles", min=10, max=MAX_PARTICLES)
         mass: float = param(1.0, "total mass M", unit="mass", min=0.0, min_exclusive=True)
         radius: float = param(1.0, "radius R", unit="length", min=0.0, min_exclusive=True)
         beta: float = param(0.16, "rotational over gravitational binding energy, "

@@ -47,7 +47,7 @@ import numpy as np
 from parsph.errors import SceneError
 from parsph.ics.glass import GlassRequest, glass
 from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
-from parsph.ics.share import WHOLE, Share, sliced, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, sliced, with_ids
 from parsph.params import param
 
 #: fraction of the star's particles, outermost by radius, whose spacing sets the gap
@@ -73,7 +73,7 @@ class EmbeddedPolytrope:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(2000, "particles of the star", min=10)
+        n: int = param(2000, "particles of the star", min=10, max=MAX_PARTICLES)
         index: float = param(1.5, "polytropic index of the star (ideal and polytropic EOS)",
                               min=0.0, min_exclusive=True, max=4.9)
         mass: float = param(1.0, "mass M of the star", unit="mass", min=0.0,
@@ -93,7 +93,8 @@ class EmbeddedPolytrope:
         medium_radius: float = param(3.0, "outer radius of the medium, in units of R", min=1.0,
                                      min_exclusive=True)
         n_medium: int = param(16000, "particles of the medium (the default gives it about the "
-                              "particle spacing of the default star's outer layers)", min=50)
+                              "particle spacing of the default star's outer layers)", min=50,
+                              max=MAX_PARTICLES)
         u_medium: float = param(0.75, "specific internal energy of the medium, in units of "
                                 "G M / R (the default keeps the medium next to the star "
                                 "near its density for several dynamical times); unused by an "

@@ -23,7 +23,7 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.gravitating import Polytrope, _require_gravity, body_requirements, polytrope_body
-from parsph.ics.share import WHOLE, Share, chunk_mean, joined, segments, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, chunk_mean, joined, segments, with_ids
 from parsph.params import param
 
 
@@ -63,13 +63,13 @@ class Encounter:
 
     @dataclass(frozen=True)
     class Params:
-        n_1: int = param(4000, "particles of body 1 (the star)", min=10)
+        n_1: int = param(4000, "particles of body 1 (the star)", min=10, max=MAX_PARTICLES)
         mass_1: float = param(1.0, "mass of body 1", unit="mass", min=0.0, min_exclusive=True)
         radius_1: float = param(1.0, "radius of body 1", unit="length", min=0.0,
                                 min_exclusive=True)
         index_1: float = param(1.5, "polytropic index of body 1 (ideal and polytropic EOS)",
                               min=0.0, min_exclusive=True, max=4.9)
-        n_2: int = param(1000, "particles of body 2 (the protoplanet)", min=10)
+        n_2: int = param(1000, "particles of body 2 (the protoplanet)", min=10, max=MAX_PARTICLES)
         mass_2: float = param(0.001, "mass of body 2", unit="mass", min=0.0, min_exclusive=True)
         radius_2: float = param(0.1, "radius of body 2", unit="length", min=0.0,
                                 min_exclusive=True)

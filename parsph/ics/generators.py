@@ -10,7 +10,7 @@ import numpy as np
 from parsph.errors import SceneError
 from parsph.kernels import CUBIC, kernel_norm, kernel_w_array
 from parsph.ics.lattice import lattice, lattice_ball, lattice_size
-from parsph.ics.share import WHOLE, Share, chunk_sum, normals, segments, uniforms, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, chunk_sum, normals, segments, uniforms, with_ids
 from parsph.params import param
 
 
@@ -224,7 +224,7 @@ class RandomSphere:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(2000, "number of particles", min=1)
+        n: int = param(2000, "number of particles", min=1, max=MAX_PARTICLES)
         radius: float = param(1.0, "radius of the ball", min=0.0, min_exclusive=True)
         mass: float = param(1.0, "total mass", min=0.0, min_exclusive=True)
         v_rms: float = param(0.3, "rms of random velocities per axis", min=0.0)
@@ -263,7 +263,7 @@ class Noh:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(20000, "number of particles (a lattice ball)", min=10)
+        n: int = param(20000, "number of particles (a lattice ball)", min=10, max=MAX_PARTICLES)
         radius: float = param(1.0, "radius of the ball", min=0.0, min_exclusive=True)
         rho: float = param(1.0, "initial density", min=0.0, min_exclusive=True)
         v0: float = param(1.0, "infall speed", min=0.0, min_exclusive=True)

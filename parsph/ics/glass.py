@@ -18,7 +18,7 @@ import h5py
 import numpy as np
 
 from parsph.errors import SceneError
-from parsph.ics.share import WHOLE, Share, uniforms, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, uniforms, with_ids
 from parsph.params import param
 
 #: how to make what a generator finds missing (one line, for the error message)
@@ -91,7 +91,7 @@ class RandomBox:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(4096, "number of particles", min=1)
+        n: int = param(4096, "number of particles", min=1, max=MAX_PARTICLES)
         rho: float = param(1.0, "density", min=0.0, min_exclusive=True)
         u: float = param(1.0, "specific internal energy", min=0.0, min_exclusive=True)
         seed: int = param(1, "random seed", min=0)
@@ -110,7 +110,7 @@ class Glass:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(4096, "number of particles", min=8)
+        n: int = param(4096, "number of particles", min=8, max=MAX_PARTICLES)
         rho: float = param(1.0, "density", min=0.0, min_exclusive=True)
         u: float = param(1.0, "specific internal energy", min=0.0, min_exclusive=True)
         n_neigh: int = param(50, "neighbour number of the relaxation", min=8)

@@ -19,7 +19,7 @@ from parsph.errors import SceneError
 from parsph.ics.glass import GlassRequest, glass
 from parsph.ics.lattice import lattice_ball
 from parsph.ics.relax import RelaxedStarRequest, relaxation_scene, relaxed_polytrope
-from parsph.ics.share import WHOLE, Share, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, with_ids
 from parsph.ics.star_model import read_model, star_request
 from parsph.params import param
 
@@ -87,7 +87,7 @@ class Evrard:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(10000, "number of particles", min=10)
+        n: int = param(10000, "number of particles", min=10, max=MAX_PARTICLES)
         mass: float = param(1.0, "total mass M", min=0.0, min_exclusive=True)
         radius: float = param(1.0, "radius R", min=0.0, min_exclusive=True)
         u0: float = param(0.05, "specific internal energy in units of G M / R", min=0.0,
@@ -128,7 +128,7 @@ class Polytrope:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(5000, "number of particles", min=10)
+        n: int = param(5000, "number of particles", min=10, max=MAX_PARTICLES)
         index: float = param(1.5, "polytropic index (ideal and polytropic EOS; the other EOS "
                               "set the structure themselves)", min=0.0, min_exclusive=True,
                               max=4.9)

@@ -16,9 +16,10 @@ from functools import lru_cache
 import numpy as np
 
 from parsph.errors import SceneError
+from parsph.ics.share import MAX_PARTICLES
 
-#: the largest lattice a generator builds (~100 GB of particle data beyond it)
-MAX_LATTICE = 10**9
+#: the largest lattice a generator makes
+MAX_LATTICE = MAX_PARTICLES
 
 
 def lattice_size(n_per_axis: tuple[int, int, int]) -> int:
@@ -26,7 +27,7 @@ def lattice_size(n_per_axis: tuple[int, int, int]) -> int:
     total = int(np.prod([max(n, 1) for n in n_per_axis], dtype=object))
     if total > MAX_LATTICE:
         raise SceneError(f"a lattice of {' x '.join(_count(max(n, 1)) for n in n_per_axis)} = "
-                         f"{_count(total)} particles is beyond one machine's memory (initial.n "
+                         f"{_count(total)} particles is beyond the 1e11 a run can hold (initial.n "
                          "counts points per axis for lattice scenes)")
     return total
 

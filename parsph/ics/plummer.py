@@ -10,7 +10,7 @@ import numpy as np
 
 from parsph.errors import SceneError
 from parsph.ics.gravitating import _require_gravity
-from parsph.ics.share import WHOLE, Share, chunk_mean, directions, uniforms, with_ids
+from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, chunk_mean, directions, uniforms, with_ids
 from parsph.params import param
 
 
@@ -22,7 +22,7 @@ class Plummer:
 
     @dataclass(frozen=True)
     class Params:
-        n: int = param(2000, "number of particles", min=2)
+        n: int = param(2000, "number of particles", min=2, max=MAX_PARTICLES)
         r_max: float = param(10.0, "cut-off radius in units of the scale length", min=1.0)
         seed: int = param(1, "random seed", min=0)
 

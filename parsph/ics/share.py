@@ -13,6 +13,9 @@ from typing import Callable
 
 import numpy as np
 
+#: the most particles a generator makes (each rank its own rows; beyond 10^11,
+#: some 20 TB of particle data, a count is a typo)
+MAX_PARTICLES = 10**11
 #: rows of the fixed chunks a sum over all particles is streamed in: the same
 #: chunks, summed in the same order, on every rank and for every rank count
 CHUNK = 1 << 16
