@@ -150,3 +150,42 @@ def test_a_share_costs_memory_by_its_rows(name, sets, cache):
     scene = load_scene(name, sets)
     whole, quarter = _peak(scene, Share(0, 1)), _peak(scene, Share(0, 4))
     assert quarter < 0.4 * whole, (quarter, whole)
+
+
+def test_glass_ball_rows_are_the_whole_ball_sorted(cache):
+    """The glass ball by index (two passes over the file) gives, for any rows, the
+    bits of the whole cube cut and sorted at once (the earlier algorithm), and a
+    share of it holds only its rows."""
+    from parsph.ics.glass_ball import glass_ball, glass_ball_request
+
+    n = 5000
+    req = glass_ball_request(n, 3)
+    rng = np.random.default_rng(11)
+    write_glass(req.path, rng.uniform(size=(req.n, 3)), [0.1])
+    with h5py.File(req.path, "r") as f:
+        cube = f["Coordinates"][...] - 0.5
+    r = np.linalg.norm(cube, axis=1)
+    order = np.argsort(r, kind="stable")[:n]
+    whole = cube[order] / r[order[-1]] * (1.0 - 0.5 / n ** (1 / 3))
+    assert np.array_equal(glass_ball(n, 3), whole)
+    for lo, hi in ((0, 1), (1234, 2500), (4999, 5000), (3000, 3000)):
+        assert np.array_equal(glass_ball(n, 3, lo, hi), whole[lo:hi]), (lo, hi)
+
+
+def test_a_glass_ball_share_costs_memory_by_its_rows(cache, monkeypatch):
+    import parsph.ics.glass_ball as gb
+
+    n = 60000
+    req = gb.glass_ball_request(n, 1)
+    write_glass(req.path, np.random.default_rng(5).uniform(size=(req.n, 3)), [0.1])
+    monkeypatch.setattr(gb, "CHUNK", 4096)  # chunks well below the cube's 126,000 points
+
+    def peak(lo, hi):
+        tracemalloc.start()
+        try:
+            gb.glass_ball(n, 1, lo, hi)
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+    whole, quarter = peak(0, n), peak(0, n // 4)
+    assert quarter < 0.4 * whole, (quarter, whole)

@@ -11,44 +11,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from parsph.errors import SceneError
-from parsph.ics.glass import GlassRequest, glass
+from parsph.ics.glass_ball import glass_ball, glass_ball_request
 from parsph.ics.lattice import lattice_ball
 from parsph.ics.relax import RelaxedStarRequest, relaxation_scene, relaxed_polytrope
 from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, with_ids
 from parsph.ics.star_model import read_model, star_request
 from parsph.params import param
-
-
-def glass_ball_request(n_target: int, seed: int) -> GlassRequest:
-    """The glass cube a ball of n_target points is cut from (10% to spare)."""
-    return GlassRequest(int(math.ceil(n_target * 6.0 / math.pi * 1.1)), seed=seed)
-
-
-def glass_ball(n_target: int, seed: int, lo: int = 0, hi: int | None = None) -> np.ndarray:
-    """Rows lo..hi (default: all) of the n_target points of a relaxed glass inside the
-    unit ball, sorted by radius: the ball is cut from a stored glass cube (see
-    :mod:`parsph.ics.glass`). The one ball not made by index: the radius rank of a
-    glass point needs the radii of the whole cube, so the whole ball is made (once
-    per process and file) and this share's rows are copied out of it."""
-    req = glass_ball_request(n_target, seed)
-    stamp = req.path.stat().st_mtime_ns if req.path.exists() else None
-    return _whole_glass_ball(n_target, seed, str(req.path), stamp)[lo:hi].copy()
-
-
-@lru_cache(maxsize=4)
-def _whole_glass_ball(n_target: int, seed: int, path: str, stamp: int | None) -> np.ndarray:
-    req = glass_ball_request(n_target, seed)
-    cube = glass(req.n, req.n_neigh, req.seed) - 0.5
-    r = np.linalg.norm(cube, axis=1)
-    order = np.argsort(r, kind="stable")[:n_target]
-    pos = cube[order] / r[order[-1]] * (1.0 - 0.5 / n_target ** (1 / 3))
-    pos.setflags(write=False)
-    return pos
 
 
 def ball(base: str, n: int, seed: int, lo: int = 0, hi: int | None = None) -> np.ndarray:
