@@ -83,6 +83,7 @@ class ShockTube:
                                        np.array([p.rho_left, p.rho_right]))[which]
         return with_ids(out, lo)
 
+
 class Sedov:
     """Point explosion: energy E put into the particles near the centre of a
     uniform lattice, weighted by the cubic kernel of width h_inject."""
@@ -148,6 +149,7 @@ def _sedov_weights(p: "Sedov.Params", scene, a: int, b: int) -> tuple[np.ndarray
     w = kernel_w_array(r / (p.h_inject * dx), 1.0, d.dim, kernel_norm(CUBIC, d.dim), CUBIC)
     return pos, w
 
+
 class CollidingStreams:
     """Two uniform slabs meeting head-on at x = 0 with speeds +-mach * c_s
     (the thesis's figure 2.6). Open in x; the other axes must be periodic."""
@@ -182,6 +184,7 @@ class CollidingStreams:
             out["u"] = np.full(pos.shape[0], p.cs**2 / (g * (g - 1.0)))
         return with_ids(out, lo)
 
+
 class Lattice:
     """Uniform periodic box: a cubic lattice with a small random displacement
     and optional random velocities (the benchmark box)."""
@@ -215,6 +218,7 @@ class Lattice:
         if scene.energy_equation:
             out["u"] = np.full(hi - lo, p.u)
         return with_ids(out, lo)
+
 
 class RandomSphere:
     """Particles drawn uniformly in a ball, with random velocities and
@@ -252,6 +256,7 @@ class RandomSphere:
         if scene.energy_equation:
             out["u"] = p.u * (0.5 + uniforms(p.seed, 3, lo, hi, 1)[:, 0])
         return with_ids(out, lo)
+
 
 class Noh:
     """Noh (1987) implosion: a uniform cold ball of gas falling in at speed v0

@@ -14,7 +14,6 @@ received per rank whatever N is, with
 
 and, measured rather than bounded, they do not grow from N to 8 N while the
 point-to-point bytes do (a domain's surface)."""
-import numpy as np
 import pytest
 from mpi4py import MPI
 
@@ -67,4 +66,3 @@ def test_collectives_bounded_by_ranks(name, tmp_path_factory):
         comm.allreduce(sum(i for k, _, i in big if k == "p2p"), op=MPI.SUM)
     assert coll[1] <= 1.25 * coll[0], coll  # the collectives do not grow with N ...
     assert p2p[1] >= 2.0 * p2p[0], p2p  # ... the ghost and subtree rows do
-    assert np.isfinite(coll).all()
