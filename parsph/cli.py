@@ -76,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="comma list of sod, sedov, forces, evrard, polytrope (default all)")
     p.add_argument("--knobs", default=None, metavar="LIST",
                    help="comma list of theta, criterion, quadrupole, n_neigh, kernel, h_method, "
-                        "courant, integrator (default all; each acts on some problems only)")
+                        "courant, integrator, block, formulation (default all; each acts on "
+                        "some problems only)")
     p.add_argument("--n", default=None, metavar="F|P=N,...",
                    help="a factor on the particle numbers (e.g. 0.5), or sizes per problem "
                         "(e.g. sod=256,sedov=20: left-state particles, lattice side, particles)")

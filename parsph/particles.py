@@ -40,6 +40,10 @@ FIELDS: dict[str, FieldSpec] = {
     "balsara": FieldSpec((), np.float64, "BalsaraSwitch", "Balsara switch f"),
     "gradv": FieldSpec((3, 3), np.float64, None, "velocity gradient d v_a / d x_b "
                        "(viscosity reconstruction)"),
+    "omega": FieldSpec((), np.float64, "GradhOmega", "grad-h Omega = 1 + (h / (d rho)) "
+                       "drho/dh"),
+    "zeta": FieldSpec((), np.float64, None, "grad-h: G zeta / (2 Omega), the softening term's "
+                      "coefficient", dims=(5, -1, -2)),
     "phi": FieldSpec((), np.float64, "Potential", "gravitational potential", dims=(2, 0, -2)),
     "agrav": FieldSpec((3,), np.float64, "GravAccelerations", "gravitational acceleration",
                        dims=(1, 0, -2)),

@@ -18,11 +18,12 @@ BASE_FIELDS = ("pos", "vel", "mass", "id", "acc", "cost")
 def assemble(scene) -> list[Effect]:
     """The effects a scene asks for, and nothing else, in pipeline order."""
     from parsph.physics.conductivity import PriceConductivity
-    from parsph.physics.density import SPHDensity
+    from parsph.physics.density import SPHDensity, softening_term
     from parsph.physics.eos import EquationOfState
     from parsph.physics.gravity import SelfGravity
     from parsph.physics.hydro import PressureForce
     from parsph.physics.smoothing import SmoothingLength
+    from parsph.physics.softening_terms import SofteningCorrection
     from parsph.physics.viscosity import MonaghanGingold
 
     effects: list[Effect] = []
@@ -30,12 +31,16 @@ def assemble(scene) -> list[Effect]:
         effects.append(SmoothingLength(scene))
     if scene.hydro is not None:
         effects += [SPHDensity(scene), EquationOfState(scene), PressureForce(scene)]
+    elif scene.gradh:  # grad-h softening without hydro: the kernel's density and Omega
+        effects.append(SPHDensity(scene))
     if scene.viscosity is not None:
         effects.append(MonaghanGingold(scene))
     if scene.conductivity is not None:
         effects.append(PriceConductivity(scene))
     if scene.gravity is not None:
         effects.append(SelfGravity(scene))
+    if softening_term(scene) is not None:
+        effects.append(SofteningCorrection(scene))
     effects += [cls(scene) for table, cls in REGISTERED.items() if table in scene.extra]
     return effects
 

@@ -45,6 +45,9 @@ class ForceContext:
     kernel: int = 0
     norm: float = 1.0
     support: float = 2.0
+    #: how far pairs reach, in support (h_i + h_j) / 2: 1 for the pair-mean h_ij, 2 for
+    #: grad-h (pairs within the larger support, max(h_i, h_j) <= h_i + h_j)
+    reach: float = 1.0
     #: the pair terms of the fused force loop, by name: each term effect puts its own
     #: here in prepare() and the force effect builds its loop from them
     pair_terms: dict = field(default_factory=dict)

@@ -64,7 +64,8 @@ class WorkStore:
         self.leave(S, ctx)
         h = S["h"] if "h" in S else None
         with self.timers("exchange"):
-            self.halo.select(ctx.forest, S["pos"], h, self.period, radius, ctx.support)
+            self.halo.select(ctx.forest, S["pos"], h, self.period, radius,
+                             ctx.support * ctx.reach)
             fields = {"pos": S["pos"], "key": keys, "id": S["id"]}
             if radius is None:
                 fields.update(self._entry_values(S))

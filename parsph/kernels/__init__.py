@@ -95,6 +95,14 @@ def kernel_dw(r: float, h: float, dim: int, norm: float, kernel: int) -> float:
     return norm * hd * hinv * dw_shape(r * hinv, kernel)
 
 
+@njit(cache=True, inline="always")
+def kernel_dwdh(r: float, h: float, dim: int, norm: float, kernel: int) -> float:
+    """dW/dh at (r, h): W = sigma h^-d w(r/h) gives -sigma h^-(d+1) (d w + q dw/dq)."""
+    hinv, hd = _hinv_pow(h, dim)
+    q = r * hinv
+    return -norm * hd * hinv * (dim * w_shape(q, kernel) + q * dw_shape(q, kernel))
+
+
 @njit(cache=True)
 def kernel_w_array(r: np.ndarray, h: float, dim: int, norm: float, kernel: int) -> np.ndarray:
     """Vectorised W for tests and plots."""

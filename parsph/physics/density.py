@@ -10,6 +10,17 @@ velocity gradient (the matrix-corrected SPH gradient, e.g. Rosswog 2015)
     (grad v)_i = B_i M_i^-1,  B_i = sum_j m_j (v_j - v_i) (x) grad_i W_ij,
                               M_i = sum_j m_j (x_j - x_i) (x) grad_i W_ij,
 exact for any linear velocity field whatever the particle order.
+
+Grad-h SPH (``[hydro] formulation = "gradh"``, Springel & Hernquist 2002, Price &
+Monaghan 2007) sums with the particle's own h instead, h_i tied to rho_i by
+h_i = eta (m_i / rho_i)^(1/d) (parsph.physics.gradh solves for it), and gives
+
+    Omega_i = 1 + h_i / (d rho_i) sum_j m_j dW(r_ij, h_i)/dh_i,
+
+the velocity terms divided by Omega_i, and with kernel-softened gravity the
+softening term zeta_i = (dh_i/drho_i) sum_j m_j dphi(r_ij, h_ij)/dh_ij (j != i,
+as in the potential), stored as G zeta_i / (2 Omega_i), the
+coefficient of the force's correction term.
 """
 from __future__ import annotations
 
@@ -19,7 +30,8 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.effects import Effect
-from parsph.kernels import kernel_dw, kernel_w
+from parsph.kernels import kernel_dw, kernel_dwdh, kernel_w
+from parsph.physics.gravity_laws import softened
 from parsph.tree.octree import pair_offset
 
 
@@ -62,32 +74,37 @@ def _corrected_gradient(b, m, dim, rho, inv, out):
             out[a, c] = acc
 
 
-@njit(cache=True)
+# error_model numpy: the softening law's unused branch divides by zero at r = 0 (self term)
+@njit(cache=True, error_model="numpy")
 def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho, divv, curlv,
-                gradv):
+                gradv, omega, zeta, soft, gscale, G):
     """rho[t] for particle targets[t], summed along its neighbour list (canonical order).
 
     ``vel`` None: density only (the velocity terms are compiled out). Otherwise
     divv, curlv (None or outputs) get div v and |curl v|, and gradv (None or an
-    (n, 3, 3) output) the corrected gradient d v_a / d x_b."""
+    (n, 3, 3) output) the corrected gradient d v_a / d x_b. ``omega`` None: the
+    pair-mean h_ij; an output: grad-h sums with h_i, and Omega_i. ``zeta`` (None or an
+    output, grad-h only): G zeta_i / (2 Omega_i) of the softening law ``soft`` with the
+    gravitational h_ij = gscale (h_i + h_j) / 2."""
     _density_sum_range(0, targets.size, targets, off, idx, pos, mass, h, period, dim, norm, kernel,
-                       vel, rho, divv, curlv, gradv)
+                       vel, rho, divv, curlv, gradv, omega, zeta, soft, gscale, G)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def density_sum_threaded(chunks, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
-                         rho, divv, curlv, gradv):
+                         rho, divv, curlv, gradv, omega, zeta, soft, gscale, G):
     """:func:`density_sum` over ``chunks`` runs of targets served by numba threads at
     once: each target sums its own list and writes only its own rows (the same bits)."""
     n = targets.size
     for c in prange(chunks):
         _density_sum_range(c * n // chunks, (c + 1) * n // chunks, targets, off, idx, pos, mass, h,
-                           period, dim, norm, kernel, vel, rho, divv, curlv, gradv)
+                           period, dim, norm, kernel, vel, rho, divv, curlv, gradv, omega, zeta,
+                           soft, gscale, G)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho,
-                       divv, curlv, gradv):
+                       divv, curlv, gradv, omega, zeta, soft, gscale, G):
     """The loop of :func:`density_sum` over targets[t0:t1] (scratch arrays of its own)."""
     b = np.zeros((3, 3))
     m = np.zeros((3, 3))
@@ -99,6 +116,8 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
         cx = 0.0
         cy = 0.0
         cz = 0.0
+        dsh = 0.0  # grad-h: sum m_j dW/dh_i
+        zs = 0.0  # grad-h gravity: -sum m_j dphi/dh_ij
         if gradv is not None:
             b[:, :] = 0.0
             m[:, :] = 0.0
@@ -107,10 +126,17 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
             dx, dy, dz = pair_offset(pos, i, j, period)
             r = math.sqrt(dx * dx + dy * dy + dz * dz)
             hij = 0.5 * (h[i] + h[j])
-            s += mass[j] * kernel_w(r, hij, dim, norm, kernel)
+            hk = hij if omega is None else h[i]
+            s += mass[j] * kernel_w(r, hk, dim, norm, kernel)
+            if omega is not None:
+                dsh += mass[j] * kernel_dwdh(r, hk, dim, norm, kernel)
+            if zeta is not None and j != i:  # the potential has no self term
+                # dphi/dh = -(phi + r dphi/dr) / h for any law phi = g(r/h) / h
+                fr, ph = softened(r, gscale * hij, soft, 0.0)
+                zs += mass[j] * (ph + r * r * fr) / hij
             if vel is not None:
                 if r > 0.0:
-                    g = mass[j] * kernel_dw(r, hij, dim, norm, kernel) / r
+                    g = mass[j] * kernel_dw(r, hk, dim, norm, kernel) / r
                     vx = vel[i, 0] - vel[j, 0]
                     vy = vel[i, 1] - vel[j, 1]
                     vz = vel[i, 2] - vel[j, 2]
@@ -128,17 +154,24 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
                                 b[a, c] += g * v[a] * d[c]
                                 m[a, c] += g * d[a] * d[c]
         rho[t] = s
+        om = 1.0
+        if omega is not None:
+            om = 1.0 + h[i] * dsh / (dim * s)
+            omega[t] = om
+        if zeta is not None:
+            zeta[t] = 0.5 * G * h[i] * zs / (dim * s * om)
         if divv is not None:
-            divv[t] = dv / s
+            divv[t] = dv / (s * om)
         if curlv is not None:
-            curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / s
+            curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / (s * om)
         if gradv is not None:
             _corrected_gradient(b, m, dim, s, inv, gradv[t])
 
 
 class SPHDensity(Effect):
     """Effect ``hydro.density``: neighbour lists and density (h comes from
-    :class:`parsph.physics.smoothing.SmoothingLength`)."""
+    :class:`parsph.physics.smoothing.SmoothingLength`); with grad-h, Omega and the
+    softening term as well."""
 
     name = "hydro.density"
     table = "hydro"
@@ -151,65 +184,99 @@ class SPHDensity(Effect):
         self.scene = scene
         p = scene.hydro
         dim = scene.domain.dim
-        self.kernel = KERNEL_CODES[p.kernel]
+        if p is None:  # grad-h softening: the kernel's density of a gravity-only scene
+            self.name, self.table = "gravity.density", "gravity"
+        self.kernel = KERNEL_CODES[p.kernel if p is not None else "cubic"]
         self.norm = kernel_norm(self.kernel, dim)
         self.support = SUPPORT[self.kernel]
+        self.gradh = scene.gradh
+        #: grad-h pairs interact within the larger support: twice the pair-mean reach
+        self.spread = 1.0 if self.gradh else 0.0
+        self.soft = softening_term(scene) if self.gradh else None
         visc = scene.viscosity
         # block time steps drift rho and h of the inactive particles with div v
         self.divcurl = (visc is not None and visc.balsara) or scene.integrator.block_levels > 0
         self.gradient = visc is not None and visc.reconstruct
         extra = (("divv", "curlv") if self.divcurl else ()) + (("gradv",) if self.gradient else ())
+        extra += (("omega",) if self.gradh else ()) + (("zeta",) if self.soft else ())
         self.fields = ("rho",) + extra
         self.writes = {"density": ("rho",) + extra}
 
     def prepare(self, ctx) -> None:
         ctx.kernel, ctx.norm, ctx.support = self.kernel, self.norm, self.support
+        ctx.reach = 1.0 + self.spread
 
     def stages(self):
         return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
-        from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,
-                                                 group_neighbour_lists_threaded)
-
-        s, tree = ctx.store, ctx.tree
-        h = s["h"]
+        h = ctx.store["h"]
         _check_support(self.scene, ctx.period,
                        self.support * ctx.domain.max(float(h[ctx.own].max(initial=0.0))))
-        tree.set_hmax(h)
-        lo, hi = ctx.lo, ctx.hi
-        off = np.empty(hi - lo + 1, np.int64)
-        if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
-            ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
-        while True:
-            m = ctx.run_kernel(group_neighbour_lists, group_neighbour_lists_threaded, s["pos"], h,
-                               lo, hi, self.support, tree.start, tree.end, tree.next, tree.leaf,
-                               tree.box_lo, tree.box_hi, tree.hmax, ctx.period, off,
-                               ctx.nbr_buffer, ctx.cand_buffer, ctx.active_mask)
-            if m >= 0:
-                break
-            if m == -1:
-                ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
-            else:
-                ctx.grow_candidates()
-        ctx.nbr_off, ctx.nbr_idx = off, ctx.nbr_buffer[:m]
-        if ctx.active is not None:  # block steps: the lists of the active particles alone
-            ctx.nbr_off, ctx.nbr_idx = compact_lists(off, ctx.nbr_buffer, ctx.active)
-            m = ctx.nbr_idx.size
-        ctx.pairs = m
+        ctx.nbr_off, ctx.nbr_idx = neighbour_lists(ctx, h, self.support, self.spread, ctx.active)
+        ctx.pairs = ctx.nbr_idx.size
         # the load-balance weight of each own particle
         ctx.cost[ctx.rows] += np.diff(ctx.nbr_off)
 
     def density(self, ctx) -> None:
         s = ctx.store
-        own = ctx.own
         vel = ctx.vel if self.divcurl or self.gradient else None
         divv = ctx.out("divv") if self.divcurl else None
         curlv = ctx.out("curlv") if self.divcurl else None
         gradv = ctx.out("gradv") if self.gradient else None
+        omega = ctx.out("omega") if self.gradh else None
+        zeta = ctx.out("zeta") if self.soft else None
+        soft, gscale, G = self.soft or (0, 1.0, 0.0)
         ctx.run_kernel(density_sum, density_sum_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
                        s["pos"], s["mass"], s["h"], ctx.period, self.scene.domain.dim, self.norm,
-                       self.kernel, vel, ctx.out("rho"), divv, curlv, gradv)
+                       self.kernel, vel, ctx.out("rho"), divv, curlv, gradv, omega, zeta, soft,
+                       gscale, G)
+
+
+def softening_term(scene) -> tuple[int, float, float] | None:
+    """(softening law, gravitational h / hydro h, G) when grad-h needs the softening
+    term: self-gravity softened by the kernel of the hydro h; else None."""
+    from parsph.physics.gravity_laws import GAUSS_H, GAUSS_KERNEL, softening_code
+
+    g = scene.gravity
+    if not scene.gradh or g is None or g.softening != "kernel" or g.h_grav == "constant":
+        return None
+    soft = softening_code(g.softening, scene.hydro.kernel if scene.hydro else "cubic")
+    return soft, GAUSS_H if soft == GAUSS_KERNEL else 1.0, g.G
+
+
+def neighbour_lists(ctx, h: np.ndarray, support: float, spread: float,
+                    rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists (off, idx) of the own rows ``rows`` (0-based; None: all) along the
+    tree: every j with r_ij < support ((h_i + h_j) / 2 + spread |h_i - h_j| / 2), in
+    canonical order."""
+    from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,
+                                             group_neighbour_lists_threaded)
+
+    s, tree = ctx.store, ctx.tree
+    tree.set_hmax(h)
+    lo, hi = ctx.lo, ctx.hi
+    mask = None
+    if rows is not None:
+        mask = np.zeros(hi - lo, np.uint8)
+        mask[rows] = 1
+    off = np.empty(hi - lo + 1, np.int64)
+    if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
+        ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
+    while True:
+        m = ctx.run_kernel(group_neighbour_lists, group_neighbour_lists_threaded, s["pos"], h,
+                           lo, hi, support, tree.start, tree.end, tree.next, tree.leaf,
+                           tree.box_lo, tree.box_hi, tree.hmax, ctx.period, off,
+                           ctx.nbr_buffer, ctx.cand_buffer, mask, spread)
+        if m >= 0:
+            break
+        if m == -1:
+            ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
+        else:
+            ctx.grow_candidates()
+    if rows is not None:  # block steps, or unsettled h: the lists of those rows alone
+        return compact_lists(off, ctx.nbr_buffer, rows)
+    return off, ctx.nbr_buffer[:m]
 
 
 def _check_support(scene, period, reach: float) -> None:

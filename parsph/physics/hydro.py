@@ -10,6 +10,17 @@ for the sum of their energy parts; terms of their own in du/dt (the
 conductivity) follow the energy update. It reads pos, vel, h, P/rho^2 of i and
 of j and m_j, adds into acc and sets du (with an energy equation). Courant step:
 C h / (c + the terms' signal parts) (the viscosity's: 1.2 (alpha c + beta max|mu|)).
+
+Grad-h SPH (``[hydro] formulation = "gradh"``; Springel & Hernquist 2002, Price &
+Monaghan 2007) takes each side's own kernel and its Omega:
+
+    dv_i/dt = - sum_j m_j [P_i / (Omega_i rho_i^2) grad_i W(r_ij, h_i)
+                           + P_j / (Omega_j rho_j^2) grad_i W(r_ij, h_j) + Pi_ij grad_i W_ij]
+    du_i/dt =   sum_j m_j [P_i / (Omega_i rho_i^2) grad_i W(r_ij, h_i) + Pi_ij / 2 grad_i W_ij]
+                . v_ij
+
+with grad_i W_ij the mean of the two gradients for the other terms (the
+softened gravity's own grad-h term is parsph.physics.softening_terms).
 """
 from __future__ import annotations
 
@@ -17,7 +28,7 @@ import numpy as np
 
 from parsph.effects import Effect
 from parsph.errors import SceneError
-from parsph.physics.pairloop import PairTerm, fused_loop, ordered
+from parsph.physics.pairloop import GRADH, PairTerm, fused_loop, ordered
 
 
 class PressureTerm(PairTerm):
@@ -29,28 +40,44 @@ class PressureTerm(PairTerm):
     neighbour_reads = ("pos", "vel", "mass", "h", "prho2")
     accumulates = ("acc",)
 
-    def __init__(self, energy: bool) -> None:
+    def __init__(self, energy: bool, gradh: bool = False) -> None:
         self.energy_equation = energy
+        self.gradh = gradh
         self.writes = ("du",) if energy else ()
+        if gradh:
+            self.reads = PressureTerm.reads + ("omega",)
+            self.neighbour_reads = PressureTerm.neighbour_reads + ("omega",)
 
     def variant(self) -> tuple:
-        return (self.energy_equation,)
+        return (self.energy_equation, self.gradh)
+
+    def geometry(self) -> str:
+        return GRADH if self.gradh else ""
 
     def params(self) -> tuple[str, ...]:
-        return ("prho2", "acc") + (("du",) if self.energy_equation else ())
+        return ("prho2", "acc") + (("du",) if self.energy_equation else ()) + \
+            (("omega",) if self.gradh else ())
 
     def arguments(self, ctx) -> tuple:
-        prho2, acc = ctx.store["prho2"], ctx.out("acc")
-        return (prho2, acc, ctx.out("du")) if self.energy_equation else (prho2, acc)
+        s = ctx.store
+        out = (s["prho2"], ctx.out("acc")) + ((ctx.out("du"),) if self.energy_equation else ())
+        return out + ((s["omega"],) if self.gradh else ())
 
     def target_start(self) -> str:
-        return "ax = 0.0\nay = 0.0\naz = 0.0" + ("\ndui = 0.0" if self.energy_equation else "")
+        code = "ax = 0.0\nay = 0.0\naz = 0.0" + ("\ndui = 0.0" if self.energy_equation else "")
+        return code + ("\npoi = prho2[i] / omega[i]" if self.gradh else "")  # P_i/(Omega_i rho_i^2)
 
     def accumulate(self, momentum: str, energy: str, energy_statements: str) -> str:
-        code = (f"f = mass[j] * (prho2[i] + prho2[j]{momentum}) * gw\n"
-                "ax -= f * dx\nay -= f * dy\naz -= f * dz\n")
+        if self.gradh:
+            mean = f" + ({momentum[3:]}) * gw" if momentum else ""  # the other terms' parts
+            code = f"f = mass[j] * (poi * gwi + prho2[j] / omega[j] * gwj{mean})\n"
+            work = f"(poi * gwi{f' + ({energy[3:]}) * gw' if energy else ''})"
+        else:
+            code = f"f = mass[j] * (prho2[i] + prho2[j]{momentum}) * gw\n"
+            work = f"(prho2[i]{energy}) * gw"
+        code += "ax -= f * dx\nay -= f * dy\naz -= f * dz\n"
         if self.energy_equation:
-            code += f"dui += mass[j] * (prho2[i]{energy}) * gw * vdotr\n" + energy_statements
+            code += f"dui += mass[j] * {work} * vdotr\n" + energy_statements
         elif energy_statements:
             raise SceneError("a pair term of this scene adds to du/dt, but the scene has no "
                              "energy equation")
@@ -71,7 +98,7 @@ class PressureForce(Effect):
     def __init__(self, scene) -> None:
         self.scene = scene
         self.energy = scene.energy_equation
-        self.term = PressureTerm(self.energy)
+        self.term = PressureTerm(self.energy, scene.hydro.formulation == "gradh")
         self.neighbour_reads = self.term.neighbour_reads
         reads = ("pos", "vel", "mass", "h", "rho", "prho2", "cs")  # cs: the Courant step
         self.reads = tuple(dict.fromkeys(reads + self.term.reads + self.neighbour_reads))

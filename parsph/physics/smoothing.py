@@ -7,6 +7,9 @@ exact:      h_i = d_NN(i) / 2 (cubic spline support 2h reaches exactly the
 iterative:  h_new = h_old (1 + (N_N / N_i)^(1/d)) / 2, with N_i the number of
             other particles within 2 h_old: one update per step, so h lags
             the flow (the effect the thesis warns about).
+gradh:      h_i = eta (m_i / rho_i)^(1/d) solved with the density
+            (``[hydro] formulation = "gradh"``, parsph.physics.gradh), started
+            from the exact h at the first evaluation and from the last h after.
 """
 from __future__ import annotations
 
@@ -78,12 +81,19 @@ class SmoothingLength(Effect):
         self.scene = scene
         hp = scene.hydro
         self.method = hp.h_method if hp is not None else "exact"
+        if scene.gradh:
+            self.method = "gradh"
         self.name = f"smoothing.{self.method}"
         self.n_neigh = scene.n_neigh
         self.h_min = hp.h_min if hp is not None else 0.0
         # exact h is defined for the spline's support 2h; the Gaussian is scaled
         self.h_factor = gaussian_h_factor(scene.domain.dim) if hp is not None and \
             hp.kernel == "gaussian" else 1.0
+        if self.method == "gradh":
+            from parsph.physics.gradh import TOLERANCE, eta_of
+
+            self.eta = eta_of(self.n_neigh, scene.domain.dim, self.h_factor)
+            self.h_tolerance = hp.h_tolerance if hp is not None else TOLERANCE
 
     def stages(self):
         return {"smoothing": self.smoothing}
@@ -91,7 +101,9 @@ class SmoothingLength(Effect):
     def smoothing(self, ctx) -> None:
         s, own = ctx.store, ctx.own
         kk = min(self.n_neigh, ctx.domain.n_total() - 1)
-        if self.method == "exact" or not ctx.evaluated:
+        if self.method == "gradh" and kk > 0:
+            h = self._grad_h(ctx, kk)
+        elif self.method != "iterative" or not ctx.evaluated:
             guess = 2.1 * s["h"][own] / self.h_factor if ctx.evaluated else None
             d = self._settled_distances(ctx, kk, guess)
             if ctx.active is not None:
@@ -112,6 +124,18 @@ class SmoothingLength(Effect):
         else:
             np.maximum(h, H_FLOOR * ctx.length_scale, out=h)
         ctx.out("h")[:] = h
+
+    def _grad_h(self, ctx, kk) -> np.ndarray:
+        """h solved with the density, from the last h (the exact h the first time)."""
+        from parsph.physics.gradh import grad_h
+
+        if ctx.evaluated:
+            h0 = ctx.store["h"][ctx.targets]
+        else:
+            d = self._settled_distances(ctx, kk, None)
+            h0 = 0.5 * self.h_factor * (d if ctx.active is None else d[ctx.active])
+        h = grad_h(ctx, h0, self.eta, self.h_tolerance, self.scene.domain.dim)
+        return np.maximum(h, self.h_min)
 
     def _settled_distances(self, ctx, kk, guess):
         """Exact k-th-neighbour distances of the own particles. On several ranks,

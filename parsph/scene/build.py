@@ -74,6 +74,7 @@ def _check_combination(s: Scene) -> None:
         if s.gravity.softening == "none" and s.integrator.dt_max <= 0:
             raise SceneError("gravity.softening = 'none' has no length for the time step: "
                              "set integrator.dt_max")
+        _check_gradh_gravity(s)
     for k in range(3):
         if d.periodic[k] and not d.box_lo[k] < d.box_hi[k]:
             raise SceneError(f"domain.box_hi[{k}] must exceed domain.box_lo[{k}] on a periodic axis")
@@ -103,3 +104,15 @@ def _check_units_and_eos(s: Scene) -> None:
     if e.kind == "barotropic" and not e.rho_1 < e.rho_2 < e.rho_3:
         raise SceneError(f"eos: barotropic thresholds must rise, rho_1 < rho_2 < rho_3 "
                          f"(got {e.rho_1:g}, {e.rho_2:g}, {e.rho_3:g})")
+
+
+def _check_gradh_gravity(s) -> None:
+    g = s.gravity
+    if g.h_grav == "gradh" and s.hydro is not None:
+        raise SceneError("gravity.h_grav = 'gradh' is for scenes without [hydro]: with "
+                         "[hydro], set hydro.formulation = 'gradh' (gravity.h_grav = 'hydro')")
+    if g.h_grav == "gradh" and g.softening != "kernel":
+        raise SceneError("gravity.h_grav = 'gradh' needs gravity.softening = 'kernel'")
+    if s.gradh and g.softening == "kernel" and g.h_grav != "constant" and g.h_floor > 0:
+        raise SceneError("grad-h softening follows h itself (its correction terms assume no "
+                         "floor): set gravity.h_floor = 0")

@@ -40,7 +40,15 @@ class Scene:
         """Smoothing lengths are computed: for hydro, or for kernel-softened gravity."""
         g = self.gravity
         return self.hydro is not None or (g is not None and g.softening == "kernel"
-                                          and g.h_grav == "hydro")
+                                          and g.h_grav in ("hydro", "gradh"))
+
+    @property
+    def gradh(self) -> bool:
+        """h solved with the density (grad-h SPH, or grad-h softening without hydro)."""
+        if self.hydro is not None:
+            return self.hydro.formulation == "gradh"
+        g = self.gravity
+        return g is not None and g.softening == "kernel" and g.h_grav == "gradh"
 
     @property
     def energy_equation(self) -> bool:

@@ -43,8 +43,15 @@ class HydroParams:
     kernel: str = param("cubic", "smoothing kernel: M4 cubic spline or truncated Gaussian",
                         choices=("cubic", "gaussian"))
     n_neigh: int = param(0, "neighbour number N_N (0: 5, 20, 50 in 1, 2, 3D)", min=0)
-    h_method: str = param("exact", "exact k-th-neighbour h, or the iterative update",
-                          choices=("exact", "iterative"))
+    h_method: str = param("exact", "exact k-th-neighbour h, or the iterative update "
+                          "(formulation = 'thesis')", choices=("exact", "iterative"))
+    formulation: str = param("thesis", "thesis: h from the N_N-th neighbour, pair-mean kernel "
+                             "h_ij, no dh terms; gradh: h = eta (m/rho)^(1/d) solved with the "
+                             "density, Omega terms in the force and the matching gravitational "
+                             "softening terms (energy conserved without bookkeeping)",
+                             choices=("thesis", "gradh"))
+    h_tolerance: float = param(1e-6, "gradh: relative tolerance of the h-rho iteration",
+                               min=0.0, max=0.01, min_exclusive=True)
     h_min: float = param(0.0, "floor on the smoothing length", unit="length", min=0.0)
     leaf_size: int = param(8, "particles per tree leaf", min=1)
 
@@ -133,8 +140,10 @@ class GravityParams:
                            "epsilon; none: point masses", choices=("kernel", "plummer", "none"))
     epsilon: float = param(0.01, "Plummer softening length", unit="length", min=0.0,
                            min_exclusive=True)
-    h_grav: str = param("hydro", "gravitational h: the hydro h (floored by h_floor), or the "
-                        "constant h_const", choices=("hydro", "constant"))
+    h_grav: str = param("hydro", "gravitational h: the hydro h (floored by h_floor), the "
+                        "constant h_const, or (no [hydro]) gradh: h = eta (m/rho)^(1/3) of the "
+                        "kernel's density with the softening's grad-h terms (Price & Monaghan "
+                        "2007), which conserve energy", choices=("hydro", "constant", "gradh"))
     h_const: float = param(0.05, "constant gravitational h (h_grav = 'constant')", unit="length",
                            min=0.0, min_exclusive=True)
     h_floor: float = param(0.0, "floor on the gravitational h", unit="length", min=0.0)

@@ -26,7 +26,8 @@ HYDRO = ("sod", "sedov")
 #: which problems each knob affects (a knob is only swept where it changes the answer)
 KNOB_PROBLEMS = {"theta": GRAVITY, "criterion": GRAVITY, "quadrupole": GRAVITY,
                  "n_neigh": HYDRO, "kernel": HYDRO, "h_method": HYDRO, "courant": HYDRO,
-                 "integrator": HYDRO, "block": ("sedov", "evrard")}
+                 "integrator": HYDRO, "block": ("sedov", "evrard"),
+                 "formulation": ("sod", "sedov", "evrard")}
 KNOBS = tuple(KNOB_PROBLEMS)
 #: sizes (per axis for sedov, left-state particles for sod, particles otherwise)
 #: and end times that differ from the scene's, per mode
@@ -45,6 +46,7 @@ VALUES = {
                 "full": {"sod": (3, 4, 5, 6, 8), "sedov": (32, 40, 50, 64, 80, 100)}},
     "kernel": {"quick": ("cubic", "gaussian")},
     "h_method": {"quick": ("exact", "iterative")},
+    "formulation": {"quick": ("thesis", "gradh")},
     "courant": {"quick": (0.5, 0.3, 0.15), "full": (0.6, 0.45, 0.3, 0.2, 0.1)},
     # Heun's error control sets its step count: its default 1e-3 takes 16x the
     # leapfrog's steps on the Sedov blast, so quick mode uses the loosest tolerance

@@ -1,5 +1,5 @@
 """Symmetric neighbour lists: CSR lists of every j within the pair-mean kernel
-support of i, one candidate gather per walk group (serial and threaded,
+support of i (or, for grad-h SPH, within the larger of the two supports), one candidate gather per walk group (serial and threaded,
 the same lists), and their compaction to a subset of rows.
 
 Every walk visits particles in key order (see ``octree``), so the lists, and
@@ -32,15 +32,18 @@ def compact_lists(off, idx, rows):
 
 @njit(cache=True)
 def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo, box_hi, hmax,
-                          period, off, idx, cand, active):
-    """CSR lists of every j (self included) with r_ij < support * (h_i + h_j) / 2,
-    for the contiguous targets lo..hi-1 (h_ij pair mean: the lists are reciprocal), with one
-    candidate gather per tree group. Returns the entry count, -1 if ``idx`` is full, -2 if
-    ``cand`` is full (the caller grows that buffer and calls again). active: None, or a
-    flag per target: groups without a flagged target get empty lists (block time steps)."""
+                          period, off, idx, cand, active, spread=0.0):
+    """CSR lists of every j (self included) with
+    r_ij < support * ((h_i + h_j) / 2 + spread |h_i - h_j| / 2), for the contiguous targets
+    lo..hi-1: spread 0 is the pair mean h_ij, spread 1 the larger of h_i and h_j (grad-h);
+    either way the lists are reciprocal. One candidate gather per tree group. Returns the
+    entry count, -1 if ``idx`` is full, -2 if ``cand`` is full (the caller grows that buffer
+    and calls again). active: None, or a flag per target: groups without a flagged target
+    get empty lists (block time steps)."""
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
-                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active)
+                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active,
+                         spread)
     if m >= 0:
         off[hi - lo] = m
     return m
@@ -48,7 +51,7 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
 
 @njit(cache=True, parallel=True)
 def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, nxt, leaf, box_lo,
-                                   box_hi, hmax, period, off, idx, cand, active):
+                                   box_hi, hmax, period, off, idx, cand, active, spread=0.0):
     """:func:`group_neighbour_lists` with the groups cut into ``chunks`` runs that
     numba threads serve at once, each into its own share of ``idx`` (in proportion
     to its particles); the shares are then closed up in order, so the lists are
@@ -69,7 +72,7 @@ def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, 
         stop[c] = _lists_of_groups(groups, c * ng // chunks, (c + 1) * ng // chunks, pos, h, lo,
                                    hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
                                    period, off, idx, share[c], share[c + 1], np.empty_like(cand),
-                                   active)
+                                   active, spread)
     for c in range(chunks):
         if stop[c] < 0:
             return stop[c]
@@ -87,9 +90,10 @@ def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, 
 
 @njit(cache=True)
 def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf, box_lo, box_hi,
-                     hmax, period, off, idx, m, cap, cand, active):
+                     hmax, period, off, idx, m, cap, cand, active, spread):
     """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
     where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
+    # max(a, b) <= a + b: the gather reaches twice as far when the larger h counts
     cpos = np.empty((3, cand.size))
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
@@ -101,8 +105,8 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             for i in range(a, b):
                 off[i - lo] = m
             continue
-        nc = gather_candidates(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf,
-                               box_lo, box_hi, period, cand)
+        nc = gather_candidates(gnode, 0.0, half * (1.0 + spread), hmax[gnode], hmax, start, end,
+                               nxt, leaf, box_lo, box_hi, period, cand)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -118,7 +122,7 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
                 return -1
             for c in range(nc):
                 # branch-free compaction: a mispredicted branch per candidate costs more
-                rr = half * (hi_ + ch[c])
+                rr = half * (hi_ + ch[c] + spread * abs(hi_ - ch[c]))
                 idx[m] = cand[c]
                 m += 1 if d2[c] < rr * rr else 0
     return m
