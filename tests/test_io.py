@@ -115,6 +115,11 @@ def test_pynbody_opens_snapshot(sedov_snapshot):
     # block time steps: a step is a cycle; the neighbour-step limiter wakes particles
     ("sedov", ["initial.n=12", "integrator.block_levels=4", "run.t_end=1"]),
     ("evrard", ["initial.n=800", "integrator.block_levels=3"]),
+    # grad-h: the solver starts from the checkpoint's h
+    ("evrard", ["initial.n=800", "hydro.formulation=gradh"]),
+    ("sedov", ["initial.n=12", "integrator.block_levels=4", "run.t_end=1",
+               "hydro.formulation=gradh"]),
+    ("plummer", ["initial.n=800", "gravity.h_grav=gradh"]),
 ])
 def test_restart_is_bitwise(tmp_path, name, sets):
     """40 steps straight = 20 steps, checkpoint, restart, 20 more."""

@@ -35,7 +35,7 @@ class ForceContext:
     own_top: np.ndarray = None  # and their top-tree nodes
     keys: np.ndarray = None  # Morton keys of the own particles
     cost: np.ndarray = None  # interactions per own particle in this evaluation
-    enter_halo: object = None  # callable(radius or None): ghosts for the next stages
+    enter_halo: object = None  # callable(radius or None, extra fields): ghosts for next stages
     essential_tree: object = None  # callable: the gravity walk's tree
     gather_all: object = None  # callable: every particle's pos, mass, hg (direct gravity)
     vel: np.ndarray = None  # velocities at the force time

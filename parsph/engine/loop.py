@@ -82,8 +82,8 @@ class Simulation(ClockFace):
             _start_threads(scene.run.threads)
         self.workstore = WorkStore(self.effects, self.domain, self.timers, self.order.period,
                               self.order.leaf_size)
-        self.ctx.enter_halo = lambda radius: self.workstore.enter(self.store, self.ctx,
-                                                             self.order.keys, radius)
+        self.ctx.enter_halo = lambda radius, extra=(): self.workstore.enter(
+            self.store, self.ctx, self.order.keys, radius, extra)
         self.ctx.essential_tree = lambda *a: self.workstore.essential_tree(self.order.decomp,
                                                                       self.ctx, *a)
         self.ctx.gather_all = self.workstore.gather_all

@@ -58,15 +58,17 @@ class WorkStore:
     def set_force_time(self, vel: np.ndarray | None, u: np.ndarray | None) -> None:
         self.vel_own, self.u_own = vel, u
 
-    def enter(self, S: ParticleStore, ctx, keys: np.ndarray, radius: np.ndarray | None) -> None:
+    def enter(self, S: ParticleStore, ctx, keys: np.ndarray, radius: np.ndarray | None,
+              extra: tuple[str, ...] = ()) -> None:
         """Make ctx.store own particles plus the ghosts within ``radius`` of them
-        (or, for None, every particle within a kernel support), sorted."""
+        (or, for None, every particle within a kernel support), sorted. The ghosts
+        bring pos and id, the ``extra`` fields, and for None the entry fields."""
         self.leave(S, ctx)
         h = S["h"] if "h" in S else None
         with self.timers("exchange"):
             self.halo.select(ctx.forest, S["pos"], h, self.period, radius,
                              ctx.support * ctx.reach)
-            fields = {"pos": S["pos"], "key": keys, "id": S["id"]}
+            fields = {"pos": S["pos"], "key": keys, "id": S["id"]} | {f: S[f] for f in extra}
             if radius is None:
                 fields.update(self._entry_values(S))
             g = self.halo.send(fields)

@@ -104,7 +104,7 @@ def grad_h(ctx, h0: np.ndarray, eta: float, tol: float, dim: int) -> np.ndarray:
         if ctx.distributed:
             radius = np.zeros(ctx.hi - ctx.lo)
             radius[rows[todo]] = reach[todo]
-            ctx.enter_halo(radius)
+            ctx.enter_halo(radius, ("mass",))  # the ghosts' masses enter the density
         s = ctx.store
         hr = np.zeros(s.n)
         hr[ctx.lo + rows[todo]] = reach[todo] / ctx.support

@@ -44,6 +44,17 @@ CASES = {
                                   "integrator.block_levels=4"]),
     "dust_sphere": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
                                 "initial.rotation=0.0", "run.max_steps=20"]),
+    # grad-h SPH: h solved with the density (rounds of candidate radii across ranks),
+    # pairs within the larger support, Omega and the softening terms on the ghosts
+    "evrard_gradh": ("evrard", ["initial.n=2000", "run.max_steps=20", "hydro.formulation=gradh"]),
+    "sod_gradh": ("sod", ["run.max_steps=20", "hydro.formulation=gradh"]),
+    "box_gradh_gaussian": ("box", ["initial.n=10", "run.max_steps=10", "hydro.n_neigh=40",
+                                   "hydro.kernel=gaussian", "hydro.formulation=gradh"]),
+    "dust_gradh": ("plummer", ["initial.kind=random_sphere", "initial.n=1000", "initial.v_rms=0.0",
+                               "initial.rotation=0.0", "run.max_steps=20",
+                               "gravity.h_grav=gradh"]),
+    "evrard_gradh_block": ("evrard", ["initial.n=2000", "run.max_steps=3",
+                                      "integrator.block_levels=4", "hydro.formulation=gradh"]),
     "density_contrast": ("embedded_polytrope", ["initial.n=1000", "initial.n_medium=2000",
                                                 "initial.relax=0", "run.max_steps=20"]),
 }
