@@ -120,3 +120,48 @@ def test_gradh_scene_errors(tmp_path):
         load_scene("evrard", ["gravity.h_grav=gradh"])
     with pytest.raises(SceneError, match="softening"):
         load_scene("plummer", ["gravity.h_grav=gradh", "gravity.softening=plummer"])
+
+
+#: small versions of the catalogue scenes (lattice bases, no relaxation)
+SMALL = {
+    "box": ["initial.n=8", "hydro.n_neigh=30"],
+    "capture": ["initial.n_1=300", "initial.n_2=100", "initial.relax=0"],
+    "capture_h2he": ["initial.n_1=300", "initial.n_2=100", "initial.relax=0"],
+    "cloud_collapse": ["initial.n=500"],
+    "colliding_streams": ["initial.n=24"],
+    "default": ["initial.n=500"],
+    "embedded_polytrope": ["initial.n=300", "initial.n_medium=600", "initial.base=lattice",
+                           "initial.relax=0"],
+    "evrard": ["initial.n=500"],
+    "noh": ["initial.n=500"],
+    "oscillating_polytrope": ["initial.n=300", "initial.base=lattice", "initial.relax=0"],
+    "plummer": ["initial.n=300"],
+    "polytrope": ["initial.n=300", "initial.base=lattice", "initial.relax=0"],
+    "sedov": ["initial.n=8", "hydro.n_neigh=30"],
+    "sod": ["initial.n_left=64"],
+    "sod3d": [],
+    "sphere": ["initial.n=300"],
+}
+
+
+def test_every_catalogue_scene_has_a_small_version():
+    from parsph.scene import catalogue
+
+    assert sorted(SMALL) == sorted(catalogue())
+
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+def test_catalogue_scene_runs_with_gradh(tmp_path, name):
+    """Every catalogue scene steps with grad-h (gravity.h_grav for gravity only):
+    finite fields, h tied to rho."""
+    scene = load_scene(name, SMALL[name])
+    switch = "hydro.formulation=gradh" if scene.hydro is not None else "gravity.h_grav=gradh"
+    sim = simulation(load_scene(name, SMALL[name] + [switch, "run.max_steps=2",
+                                                     "run.snapshots=false"]),
+                     comm=MPI.COMM_SELF, out_dir=tmp_path, quiet=True)
+    sim.run()
+    s = sim.store
+    assert sim.step_count == 2
+    for f in ("pos", "vel", "h", "rho", "acc"):
+        assert np.all(np.isfinite(s[f])), f
+    assert "omega" in s and np.all(s["omega"] > 0)

@@ -133,6 +133,20 @@ def test_evrard_collapse(run, tmp_path):
 
 
 @pytest.mark.slow
+def test_evrard_collapse_gradh(run, tmp_path):
+    """Grad-h SPH with the softening terms, N = 2000 to t = 3 through the bounce:
+    E_tot itself (no bookkeeping) to 1e-3. Measured 2.7e-4 (the thesis's SPH:
+    2.4e-2); at N = 10^4, 9.2e-5 (docs/accuracy.md)."""
+    sim = run("evrard", ["initial.n=2000", "run.snapshots=false", "run.output_every=0",
+                         "hydro.formulation=gradh"])
+    d = read_diagnostics(tmp_path)
+    assert sim.t == pytest.approx(3.0)
+    drift = relative_drift(d["E_tot"])
+    assert drift < 1e-3, drift
+    assert np.max(d["E_kin"]) > 0.25  # it did collapse and bounce (0.29 at this N)
+
+
+@pytest.mark.slow
 def test_plummer_equilibrium(run, tmp_path):
     """Gravity only, N = 10^4: the 10, 50, 90% Lagrangian radii stay within 5%
     over 10 crossing times (t = 28.3); total energy to 1e-3."""

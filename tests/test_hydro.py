@@ -15,10 +15,13 @@ def l1_errors(sim):
 
 
 @pytest.mark.slow
-def test_sod_1d(run):
+@pytest.mark.parametrize("formulation", ["thesis", "gradh"])
+def test_sod_1d(run, formulation):
     """512|64 equal-mass particles, N_N = 4: L1 of density and velocity below 0.01
-    (the mean over the particles with |x| < 0.5). Measured 0.0030 and 0.0071."""
-    sim = run("sod", ["run.output_every=0", "run.snapshots=false"])
+    (the mean over the particles with |x| < 0.5). Measured 0.0030 and 0.0071 (the
+    thesis), 0.0034 and 0.0069 (grad-h)."""
+    sim = run("sod", ["run.output_every=0", "run.snapshots=false",
+                      f"hydro.formulation={formulation}"])
     assert sim.t == pytest.approx(0.2, abs=1e-14)
     l1_rho, l1_v = l1_errors(sim)
     assert l1_rho < 0.01 and l1_v < 0.01, (l1_rho, l1_v)
@@ -33,22 +36,27 @@ def test_sod_1d_heun(run):
 
 
 @pytest.mark.slow
-def test_sod_3d(run):
+@pytest.mark.parametrize("formulation", ["thesis", "gradh"])
+def test_sod_3d(run, formulation):
     """3D tube, periodic y and z, lattices of 48|24 per unit length, N_N = 80.
-    Bound L1(rho) < 0.02 and L1(v) < 0.04 (measured 0.0149 and 0.0298): the
-    cubic lattice, not the 1D resolution, limits the 3D tube (docs/validation.md)."""
-    sim = run("sod3d", ["run.output_every=0", "run.snapshots=false"])
+    Bound L1(rho) < 0.02 and L1(v) < 0.04 (measured 0.0149 and 0.0298; grad-h
+    0.0159 and 0.0307): the cubic lattice, not the 1D resolution, limits the 3D
+    tube (docs/validation.md)."""
+    sim = run("sod3d", ["run.output_every=0", "run.snapshots=false",
+                        f"hydro.formulation={formulation}"])
     l1_rho, l1_v = l1_errors(sim)
     assert l1_rho < 0.02 and l1_v < 0.04, (l1_rho, l1_v)
 
 
 @pytest.mark.slow
-def test_sedov_shock_radius_and_energy(run, tmp_path):
+@pytest.mark.parametrize("formulation", ["thesis", "gradh"])
+def test_sedov_shock_radius_and_energy(run, tmp_path, formulation):
     """24^3 lattice, E = 1, gamma = 5/3: shock radius within 3% of the
-    Sedov-Taylor value at t = 0.03 and 0.05; total energy to 1e-3."""
+    Sedov-Taylor value at t = 0.03 and 0.05; total energy to 1e-3. Measured
+    -0.5%, -0.7%, 1.1e-4 (the thesis); -1.1%, +1.0%, 6.3e-4 (grad-h)."""
     from parsph.io.snapshot import read_snapshot
 
-    run("sedov", ["initial.n=24"])
+    run("sedov", ["initial.n=24", f"hydro.formulation={formulation}"])
     checked = 0
     for snap in sorted(tmp_path.glob("snap_*.h5")):
         d = read_snapshot(snap)

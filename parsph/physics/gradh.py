@@ -8,7 +8,7 @@ rho_i = sum_j m_j W(r_ij, h_i) depends on h_i, so each particle solves
 by Newton-Raphson from the last step's h, inside a bracket that every step of
 the iteration narrows (f < 0 below the root, where the particle's own term
 dominates, and f > 0 above it), with bisection whenever a Newton step leaves
-the bracket. Its candidates are the particles within a radius R_i = 1.25 x the
+the bracket. Its candidates are the particles within a radius R_i = 1.1 x the
 support of the starting h; an h whose support would pass R_i is not trusted,
 and the particle is solved again with a larger radius.
 
@@ -24,13 +24,13 @@ import math
 import numpy as np
 from numba import njit
 
-from parsph.kernels import kernel_dwdh, kernel_w
+from parsph.kernels import dw_shape, w_shape
 from parsph.tree.octree import pair_offset
 
 #: relative tolerance on h (gravity-only scenes; [hydro] h_tolerance otherwise)
 TOLERANCE = 1e-6
 #: the candidates' radius, in units of the starting h's support
-GROW = 1.25
+GROW = 1.1
 #: Newton-Raphson and bisection steps before a particle is given up on (never reached
 #: in practice: Newton converges in 2-4 steps from the last step's h)
 MAX_ITERATIONS = 100
@@ -51,42 +51,62 @@ def solve_h(targets, off, idx, pos, mass, h0, reach, eta, dim, norm, kernel, sup
     """h[t] of particle targets[t] from h0[t], summing over its candidates (the list
     off/idx, complete within reach[t]). unsettled[t] is set where the root lies
     beyond reach[t] / support; h[t] is then a larger starting point."""
+    most = 0
+    for t in range(targets.size):
+        most = max(most, off[t + 1] - off[t])
+    rs = np.empty(most)  # the candidates within reach: distances and masses
+    ms = np.empty(most)
     for t in range(targets.size):
         i = targets[t]
-        hcap = reach[t] / support
-        hh = min(h0[t], hcap)
-        lo, up = 0.0, hcap
-        bounded = False  # up is a point where f >= 0 (otherwise only the radius's limit)
-        unsettled[t] = False
-        for _ in range(MAX_ITERATIONS):
-            rho = 0.0
-            drho = 0.0
-            for n in range(off[t], off[t + 1]):
-                j = idx[n]
-                dx, dy, dz = pair_offset(pos, i, j, period)
-                r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                rho += mass[j] * kernel_w(r, hh, dim, norm, kernel)
-                drho += mass[j] * kernel_dwdh(r, hh, dim, norm, kernel)
-            q = eta / hh
-            rho_h = mass[i] * (q if dim == 1 else (q * q if dim == 2 else q * q * q))
-            f = rho - rho_h
-            fp = drho + dim * rho_h / hh
-            if f < 0.0:
-                lo = hh
-            else:
-                up, bounded = hh, True
-            if not bounded and hh >= hcap:
-                unsettled[t] = True  # more neighbours are needed than were gathered
-                hh = 2.0 * hcap if not fp > 0.0 else max(hh - f / fp, 1.5 * hcap)
-                break
-            hn = hh - f / fp if fp > 0.0 else -1.0
-            if not (lo < hn < up):
-                hn = 0.5 * (lo + up) if bounded else min(2.0 * hh, hcap)
-            if abs(hn - hh) <= tol * hh:
-                hh = hn
-                break
-            hh = hn
-        h[t] = hh
+        nc = 0
+        for n in range(off[t], off[t + 1]):
+            j = idx[n]
+            dx, dy, dz = pair_offset(pos, i, j, period)
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if r < reach[t]:  # the others add exact zeros at every h tried below
+                rs[nc] = r
+                ms[nc] = mass[j]
+                nc += 1
+        h[t], unsettled[t] = _newton(rs, ms, nc, mass[i], h0[t], reach[t] / support, eta, dim,
+                                     norm, kernel, tol)
+
+
+@njit(cache=True)
+def _newton(rs, ms, nc, mi, h0, hcap, eta, dim, norm, kernel, tol):
+    """(h, unsettled) of one particle: the root of f, or a larger start when the
+    root lies beyond hcap (the candidates' limit)."""
+    hh = min(h0, hcap)
+    lo, up = 0.0, hcap
+    bounded = False  # up is a point where f >= 0 (otherwise only the candidates' limit)
+    for _ in range(MAX_ITERATIONS):
+        hinv = 1.0 / hh
+        hd = hinv if dim == 1 else (hinv * hinv if dim == 2 else hinv * hinv * hinv)
+        sw = 0.0
+        sh = 0.0
+        for c in range(nc):
+            q = rs[c] * hinv
+            w = w_shape(q, kernel)
+            sw += ms[c] * w
+            sh += ms[c] * (dim * w + q * dw_shape(q, kernel))
+        rho = norm * hd * sw
+        drho = -norm * hd * hinv * sh  # d rho / dh
+        q = eta * hinv
+        rho_h = mi * (q if dim == 1 else (q * q if dim == 2 else q * q * q))
+        f = rho - rho_h
+        fp = drho + dim * rho_h * hinv
+        if f < 0.0:
+            lo = hh
+        else:
+            up, bounded = hh, True
+        if not bounded and hh >= hcap:  # more neighbours are needed than were gathered
+            return (max(hh - f / fp, 1.5 * hcap) if fp > 0.0 else 2.0 * hcap), True
+        hn = hh - f / fp if fp > 0.0 else -1.0
+        if not (lo < hn < up):
+            hn = 0.5 * (lo + up) if bounded else min(2.0 * hh, hcap)
+        if abs(hn - hh) <= tol * hh:
+            return hn, False
+        hh = hn
+    return hh, False
 
 
 def grad_h(ctx, h0: np.ndarray, eta: float, tol: float, dim: int) -> np.ndarray:

@@ -48,15 +48,16 @@ def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def gather_candidates(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, period,
-                      cand):
+                      cand, spread=0.0):
     """Indices of the particles of every leaf whose box comes within
-    rfix + coef (hg + hmax[node]) of the group's box, in key order.
-    Returns the count, or -1 if ``cand`` is too small."""
+    rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the group's box (spread 1:
+    2 coef max(hg, hmax[node])), in key order. Returns the count, or -1 if ``cand`` is
+    too small."""
     nn = start.size
     m = 0
     node = 0
     while node < nn:
-        reach = rfix + coef * (hg + hmax[node])
+        reach = rfix + coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
         if box_box_dist2(box_lo, box_hi, group, node, period) >= reach * reach:
             node = nxt[node]
         elif leaf[node]:

@@ -93,7 +93,6 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
                      hmax, period, off, idx, m, cap, cand, active, spread):
     """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
     where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
-    # max(a, b) <= a + b: the gather reaches twice as far when the larger h counts
     cpos = np.empty((3, cand.size))
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
@@ -105,8 +104,8 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             for i in range(a, b):
                 off[i - lo] = m
             continue
-        nc = gather_candidates(gnode, 0.0, half * (1.0 + spread), hmax[gnode], hmax, start, end,
-                               nxt, leaf, box_lo, box_hi, period, cand)
+        nc = gather_candidates(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf,
+                               box_lo, box_hi, period, cand, spread)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
