@@ -19,6 +19,9 @@ VARIANTS = [
     # block time steps: the active-subset variants of the search and gravity kernels
     ("evrard", ["initial.n=300", "run.max_steps=1", "integrator.block_levels=3"]),
     ("plummer", ["initial.n=300", "run.max_steps=2", "gravity.criterion=relative"]),
+    # grad-h: the h solver, Omega and the softening terms (with hydro and gravity only)
+    ("evrard", ["initial.n=300", "run.max_steps=2", "hydro.formulation=gradh"]),
+    ("plummer", ["initial.n=300", "run.max_steps=2", "gravity.h_grav=gradh"]),
     ("plummer", ["initial.n=100", "run.max_steps=2", "gravity.method=direct",
                  "gravity.softening=plummer"]),
 ]
