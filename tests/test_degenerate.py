@@ -23,15 +23,31 @@ def finite(sim):
         assert np.all(np.isfinite(sim.store[f])), f
 
 
+@pytest.mark.parametrize("formulation", ["thesis", "gradh"])
 @pytest.mark.parametrize("n", [1, 2, 3])
-def test_few_particles(tmp_path, n):
-    sim = ball(n, tmp=tmp_path)
+def test_few_particles(tmp_path, n, formulation):
+    """Grad-h: fewer particles than the density relation needs have no root, and
+    their kernels keep the set's size, as a lone particle's does."""
+    sim = ball(n, [f"hydro.formulation={formulation}"], tmp=tmp_path)
     sim.run()
     finite(sim)
+    if formulation == "gradh":
+        assert np.all(sim.store["omega"] > 0)
+        return
     assert sim.step_count >= 1 and np.all(sim.store["h"] > 0)
     if n == 2:  # h is half the separation (the only neighbour)
         d = np.linalg.norm(sim.store["pos"][0] - sim.store["pos"][1])
         assert np.allclose(sim.store["h"], 0.5 * d, rtol=0.5)
+
+
+def test_too_few_neighbours_for_gradh_is_a_scene_error(tmp_path):
+    """Below N_N ~ 10.7 (3D, cubic) a particle's own kernel outweighs m (eta/h)^3 at
+    every h: the relation has no root, and the scene says so."""
+    from parsph.errors import SceneError
+
+    with pytest.raises(SceneError, match="use at least 11"):
+        ball(10, ["hydro.formulation=gradh", "hydro.n_neigh=10"], tmp=tmp_path)
+    ball(10, ["hydro.formulation=gradh", "hydro.n_neigh=11"], steps=2, tmp=tmp_path / "ok").run()
 
 
 def test_coincident_particles(tmp_path):

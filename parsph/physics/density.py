@@ -31,6 +31,7 @@ from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.kernels import kernel_dw, kernel_dwdh, kernel_w
+from parsph.physics.gradh import OMEGA_MIN
 from parsph.physics.gravity_laws import softened
 from parsph.tree.octree import pair_offset
 
@@ -156,7 +157,7 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
         rho[t] = s
         om = 1.0
         if omega is not None:
-            om = 1.0 + h[i] * dsh / (dim * s)
+            om = max(1.0 + h[i] * dsh / (dim * s), OMEGA_MIN)
             omega[t] = om
         if zeta is not None:
             zeta[t] = 0.5 * G * h[i] * zs / (dim * s * om)

@@ -36,6 +36,22 @@ GROW = 1.1
 MAX_ITERATIONS = 100
 #: rounds of larger candidate radii before the solver stops with a diagnosis
 MAX_ROUNDS = 40
+#: a candidate radius of this many key-cube sides holds the whole particle set
+WHOLE_SET = 4.0
+#: Omega's floor: it reaches 0 only where a particle's own term is all its density
+#: (a lone particle, a set smaller than the neighbour number)
+OMEGA_MIN = 0.05
+
+
+def check_eta(eta: float, dim: int, norm: float, n_neigh: int) -> None:
+    """A root of f needs eta^d above the own term's weight W(0) h^d: else the
+    particle's own kernel outweighs m (eta/h)^d at every h and h runs to 0."""
+    from parsph.errors import SceneError
+
+    if eta ** dim <= norm:
+        raise SceneError(f"n_neigh = {n_neigh} is too few for grad-h smoothing lengths in "
+                         f"{dim}D: a particle's own kernel weight alone exceeds its density "
+                         f"relation; use at least {int(norm * (n_neigh / eta ** dim)) + 1}")
 
 
 def eta_of(n_neigh: int, dim: int, h_factor: float) -> float:
@@ -135,6 +151,11 @@ def grad_h(ctx, h0: np.ndarray, eta: float, tol: float, dim: int) -> np.ndarray:
         solve_h(ctx.lo + rows[todo], off, idx, s["pos"], s["mass"], h[todo], reach[todo], eta,
                 dim, ctx.norm, ctx.kernel, ctx.support, tol, ctx.period, out, unsettled)
         h[todo] = out
+        # a kernel past the whole set (fewer particles than the relation needs: no
+        # root) keeps the set's size as its h, as a lone particle does
+        whole = unsettled & (reach[todo] > WHOLE_SET * ctx.length_scale)
+        h[todo[whole]] = ctx.length_scale
+        unsettled &= ~whole
         if not ctx.domain.any(bool(unsettled.any())):
             return h
         todo = todo[unsettled]

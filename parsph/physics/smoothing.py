@@ -90,9 +90,13 @@ class SmoothingLength(Effect):
         self.h_factor = gaussian_h_factor(scene.domain.dim) if hp is not None and \
             hp.kernel == "gaussian" else 1.0
         if self.method == "gradh":
-            from parsph.physics.gradh import TOLERANCE, eta_of
+            from parsph.kernels import KERNEL_CODES, kernel_norm
+            from parsph.physics.gradh import TOLERANCE, check_eta, eta_of
 
-            self.eta = eta_of(self.n_neigh, scene.domain.dim, self.h_factor)
+            dim = scene.domain.dim
+            self.eta = eta_of(self.n_neigh, dim, self.h_factor)
+            kernel = KERNEL_CODES[hp.kernel if hp is not None else "cubic"]
+            check_eta(self.eta, dim, kernel_norm(kernel, dim), self.n_neigh)
             self.h_tolerance = hp.h_tolerance if hp is not None else TOLERANCE
 
     def stages(self):
