@@ -12,6 +12,7 @@ from conftest import by_id
     ("evrard", ["initial.n=2000"]),  # gravity + hydro, Balsara
     ("noh", ["initial.n=3000"]),  # reconstruction + conductivity
     ("evrard", ["initial.n=2000", "integrator.block_levels=3"]),  # active subsets
+    ("evrard", ["initial.n=2000", "hydro.formulation=gradh"]),  # grad-h, softening terms
 ])
 def test_threads_give_the_same_bits(run, scene, sets):
     assert numba.config.NUMBA_NUM_THREADS >= 2, "the test machine has two cores"
