@@ -14,7 +14,7 @@ MPIFLAGS ?= --oversubscribe --mca rmaps_base_oversubscribe 1
 TEST_TIMEOUT ?= 2400
 MPI_TEST_TIMEOUT ?= 900
 # rank independence at -n 8: hydro + gravity, tree gravity, block steps, a shock with conductivity
-RANKS8_CASES ?= test_bitwise_across_rank_counts and (cold_evrard or plummer_relative or evrard_block or sedov_block or noh_conductivity)
+RANKS8_CASES ?= test_bitwise_across_rank_counts and (cold_evrard or plummer_relative or evrard_block or sedov_block or noh_conductivity or evrard_gradh)
 
 .PHONY: setup run test test-serial test-mpi test-slurm slurm-packages warmup bench clean
 
