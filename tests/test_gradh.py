@@ -55,13 +55,18 @@ def check_gradient(sim, with_gas: bool, ids=(3, 50, 150)) -> None:
             assert -de / (2 * d) / mass[pid] == pytest.approx(acc[pid, axis], abs=2e-6 * scale)
 
 
-def test_gas_force_is_the_gradient_of_the_energy(tmp_path, monkeypatch):
-    """Pressure and softened gravity of grad-h SPH on an Evrard sphere: the
-    acceleration is -grad E / m of E = sum m u(rho) + E_pot (h solved tightly;
-    no viscosity, direct gravity). The thesis's force misses it by up to 60% here."""
+@pytest.mark.parametrize("scene,kernel", [("evrard", "cubic"), ("sphere", "gaussian")])
+def test_gas_force_is_the_gradient_of_the_energy(tmp_path, scene, kernel):
+    """Pressure and softened gravity of grad-h SPH: the acceleration is -grad E / m
+    of E = sum m u(rho) + E_pot (h solved tightly; no viscosity, direct gravity),
+    with the M4 kernel and softening (Evrard sphere) and with the Gaussian and its
+    erf law (a random sphere: on the Evrard sphere's stretched lattice a few roots
+    sit on the truncated Gaussian's step at q = 3, see docs/physics.md). The
+    thesis's force misses it by up to 60% on the Evrard sphere."""
     sets = ["initial.n=200", "hydro.formulation=gradh", "hydro.h_tolerance=1e-12",
-            "gravity.method=direct", "viscosity=off"]
-    check_gradient(started("evrard", sets, tmp_path), with_gas=True)
+            "gravity.method=direct", "gravity.softening=kernel", "viscosity=off",
+            f"hydro.kernel={kernel}"]
+    check_gradient(started(scene, sets, tmp_path), with_gas=True)
 
 
 def test_gravity_only_force_is_the_gradient_of_the_potential(tmp_path, monkeypatch):

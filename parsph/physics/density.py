@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.effects import Effect
-from parsph.kernels import kernel_dw, kernel_dwdh, kernel_w
+from parsph.kernels import CUBIC, GAUSS_CUT, kernel_dw, kernel_dwdh, kernel_w
 from parsph.physics.gradh import OMEGA_MIN
 from parsph.physics.gravity_laws import softened
 from parsph.tree.octree import pair_offset
@@ -110,6 +110,7 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
     b = np.zeros((3, 3))
     m = np.zeros((3, 3))
     inv = np.zeros((3, 3))
+    sreach = 2.0 if kernel == CUBIC else GAUSS_CUT  # the softening's reach in h_ij
     for t in range(t0, t1):
         i = targets[t]
         s = 0.0
@@ -131,7 +132,8 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
             s += mass[j] * kernel_w(r, hk, dim, norm, kernel)
             if omega is not None:
                 dsh += mass[j] * kernel_dwdh(r, hk, dim, norm, kernel)
-            if zeta is not None and j != i:  # the potential has no self term
+            # the potential has no self term, and beyond the softening dphi/dh = 0
+            if zeta is not None and j != i and r < sreach * hij:
                 # dphi/dh = -(phi + r dphi/dr) / h for any law phi = g(r/h) / h
                 fr, ph = softened(r, gscale * hij, soft, 0.0)
                 zs += mass[j] * (ph + r * r * fr) / hij
