@@ -31,9 +31,12 @@ from numba import njit, prange
 
 from parsph.effects import Effect
 from parsph.kernels import CUBIC, GAUSS_CUT, kernel_dw, kernel_dwdh, kernel_w
-from parsph.physics.gradh import OMEGA_MIN
 from parsph.physics.gravity_laws import softened
 from parsph.tree.octree import pair_offset
+
+#: grad-h Omega's floor: it reaches 0 only where a particle's own term is all its
+#: density (a lone particle, a set smaller than the neighbour number)
+OMEGA_MIN = 0.05
 
 
 @njit(cache=True, inline="always")

@@ -38,9 +38,6 @@ MAX_ITERATIONS = 100
 MAX_ROUNDS = 40
 #: a candidate radius of this many key-cube sides holds the whole particle set
 WHOLE_SET = 4.0
-#: Omega's floor: it reaches 0 only where a particle's own term is all its density
-#: (a lone particle, a set smaller than the neighbour number)
-OMEGA_MIN = 0.05
 
 
 def check_eta(eta: float, dim: int, norm: float, n_neigh: int) -> None:
