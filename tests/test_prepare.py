@@ -28,10 +28,11 @@ def test_requirements_name_the_cache_files(tmp_path, monkeypatch):
     assert requirements(load_scene("polytrope", ["initial.relax=0", "initial.base=lattice"])) == []
     stars = requirements(load_scene("capture", []))
     assert [type(r) for r in stars] == [RelaxedStarRequest] * 2
-    # the file names of the relaxed stars are those of the cache before preparation
-    # moved above the engine (one per relaxation scene and damping time)
-    assert [r.path.name for r in stars] == ["polytrope_4000_ee66136791584ebc.h5",
-                                            "polytrope_1000_fb2a4192529d5eb0.h5"]
+    # one file per relaxation scene and damping time, its name a hash of their
+    # numbers to 10 digits: the Lane-Emden K's last bits differ between scipy
+    # versions (the full-precision hash gave other names on another machine)
+    assert [r.path.name for r in stars] == ["polytrope_4000_d88e9b80b83d41da.h5",
+                                            "polytrope_1000_4f736c54df1cf810.h5"]
     assert all(r.path.parent == tmp_path / "relaxed" for r in stars)
     assert len({*stars, *stars}) == 2  # hashable, equal when equal
     # block steps do not relax (global steps do): the same stored stars with them

@@ -68,10 +68,23 @@ def relaxation_scene(source: dict, initial: dict, eos: dict, t_relax: float) -> 
 
 
 def relaxed_path(raw: dict, t_damp: float) -> Path:
-    """One file per relaxation scene (its EOS included) and damping time."""
-    text = json.dumps({"scene": raw, "t_damp": t_damp}, sort_keys=True)
+    """One file per relaxation scene (its EOS included) and damping time. The name
+    hashes the numbers to 10 significant digits: a Lane-Emden K differs in its last
+    bits between scipy versions, and the same star must keep its file."""
+    text = json.dumps({"scene": _rounded(raw), "t_damp": _rounded(t_damp)}, sort_keys=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     return cache_root() / "relaxed" / f"{_kind(raw)}_{raw['initial'].get('n', 'n')}_{digest}.h5"
+
+
+def _rounded(value):
+    """``value`` with every float rounded to 10 significant digits (for hashing)."""
+    if isinstance(value, float):
+        return float(f"{value:.10g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_rounded(v) for v in value]
+    return value
 
 
 def _kind(raw: dict) -> str:
