@@ -170,3 +170,15 @@ def test_catalogue_scene_runs_with_gradh(tmp_path, name):
     for f in ("pos", "vel", "h", "rho", "acc"):
         assert np.all(np.isfinite(s[f])), f
     assert "omega" in s and np.all(s["omega"] > 0)
+
+
+def test_the_thesis_scene_pays_nothing_for_gradh(tmp_path):
+    """No Omega, zeta or softening term unless the scene asks for grad-h; with it,
+    the softening term only where gravity is kernel-softened."""
+    thesis = started("evrard", ["initial.n=300"], tmp_path / "t")
+    assert "omega" not in thesis.store and "zeta" not in thesis.store
+    assert "gravity.gradh_softening" not in [e.name for e in thesis.effects]
+    plummer = started("evrard", ["initial.n=300", "hydro.formulation=gradh",
+                                 "gravity.softening=plummer"], tmp_path / "p")
+    assert "omega" in plummer.store and "zeta" not in plummer.store
+    assert "gravity.gradh_softening" not in [e.name for e in plummer.effects]

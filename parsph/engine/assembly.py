@@ -113,7 +113,7 @@ def exchanged(scene, effects, integrator, work) -> list[str]:
     """What travels between ranks in a force evaluation, by exchange."""
     out = []
     if scene.needs_h:
-        out.append("smoothing ghosts: pos")
+        out.append("smoothing ghosts: pos" + (", mass" if scene.gradh else ""))
     if any("neighbours" in e.stages() for e in effects):
         out.append("density ghosts: " + ", ".join(["pos"] + work.entry_fields))
         if work.refresh_fields:
