@@ -1,14 +1,16 @@
 """Block (power-of-two) time steps: the timeline arithmetic, evaluations of an
-active subset, the Saitoh-Makino wake-ups, accuracy against global steps and
-second-order convergence. Rank independence is in tests/mpi, restarts in test_io,
-threads in test_threads."""
+active subset, the neighbour-criterion limit and the Saitoh-Makino wake-ups, the
+measured drift rates of rho and h, accuracy against global steps and second-order
+convergence. Rank independence is in tests/mpi, restarts in test_io, threads in
+test_threads, energy through shocks and the Evrard bounce in tests/hard."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 
 from parsph.engine import Simulation
 from parsph.errors import SceneError
-from parsph.integrate.block import TICKS, floor_pow2, level_lengths, lowest_bit
+from parsph.integrate.block import (TICKS, BlockLeapfrog, floor_pow2, in_ticks, level_lengths,
+                                    lowest_bit, neighbour_limited)
 from parsph.io.diagnostics import conserved
 from parsph.scene import load_scene
 
@@ -28,6 +30,18 @@ def test_floor_pow2_and_lowest_bit():
     n = np.array([1, 2, 3, 4, 7, 8, 9, 4 * (TICKS >> 3) - 1])
     assert floor_pow2(n).tolist() == [1, 2, 2, 4, 4, 8, 8, TICKS >> 2]
     assert lowest_bit(0) == TICKS and lowest_bit(12) == 4 and lowest_bit(TICKS >> 1) == TICKS >> 1
+
+
+def test_a_much_faster_neighbour_sets_the_level():
+    """A neighbour's criterion counts where it is below 1/contrast of the particle's own."""
+    dt = np.array([1.0, 1.0, 1.0, np.inf, 0.3])
+    nearest = np.array([1.0, 0.6, 0.4, 0.1, 0.2])
+    assert neighbour_limited(dt, nearest, 2.0).tolist() == [1.0, 1.0, 0.4, 0.1, 0.3]
+    assert neighbour_limited(dt, nearest, 3.0).tolist() == [1.0, 1.0, 1.0, 0.1, 0.3]
+    assert neighbour_limited(dt, nearest, 0.0).tolist() == dt.tolist()
+    tick = 3.0 / TICKS  # criteria in whole ticks, never past the cycle
+    got = in_ticks(np.array([3.0, 1.5, 7.0, np.inf, 0.0]), tick)
+    assert got.tolist() == [TICKS, TICKS // 2, TICKS, TICKS, 0]
 
 
 def test_block_steps_need_leapfrog():
@@ -98,8 +112,10 @@ def _run_to(name, sets, tmp_path):
 
 def test_sedov_blast_with_block_steps(tmp_path):
     """A blast in cold gas spans five levels: the limiter wakes the particles the shock
-    reaches; the shock radius and energy stay those of global steps at a fraction of
-    the particle updates."""
+    reaches; the shock radius stays that of global steps and the energy error within
+    twice theirs, at a fraction of the particle updates; a sharper neighbour limit
+    (block_contrast 2) costs updates and conserves energy better. Measured |dE/E|:
+    2.1e-4 global, 3.6e-4 block (0.33 of the updates), 1.3e-4 at contrast 2 (0.36)."""
     from parsph.analysis.errors import sedov_radius_error
 
     sets = ["initial.n=16", "run.t_end=0.03"]
@@ -109,19 +125,19 @@ def test_sedov_blast_with_block_steps(tmp_path):
         s = sim.store
         err = sedov_radius_error(s["pos"], s["vel"], s["mass"], sim.t, 1.0, 1.0, 5 / 3)
         assert abs(err) < 0.04, err
-        assert abs(e1["E_tot"] - e0["E_tot"]) < 2e-3 * abs(e0["E_tot"])
     updates, woken = block[3], block[5]
     assert woken > 100
-    assert updates < 0.3 * glob[3], (updates, glob[3])
-    # a tighter limiter (ratio 2) wakes more particles and conserves energy better
-    tight = _run_to("sedov", sets + ["integrator.block_levels=5", "integrator.block_ratio=2"],
-                    tmp_path / "tight")
+    assert updates < 0.4 * glob[3], (updates, glob[3])
 
     def energy_error(run):
         return abs(run[2]["E_tot"] - run[1]["E_tot"]) / abs(run[1]["E_tot"])
 
-    assert tight[5] > woken and energy_error(tight) < energy_error(block)
-    assert tight[3] < 0.5 * glob[3]
+    assert energy_error(block) < 2.0 * energy_error(glob), (energy_error(block),
+                                                             energy_error(glob))
+    sharp = _run_to("sedov", sets + ["integrator.block_levels=5", "integrator.block_contrast=2"],
+                    tmp_path / "sharp")
+    assert sharp[3] > updates and energy_error(sharp) < energy_error(block)
+    assert sharp[3] < 0.5 * glob[3]
 
 
 def test_second_order_in_the_step_factors(tmp_path):
@@ -166,3 +182,45 @@ def test_gravity_only_limiter_uses_walk_groups(tmp_path, monkeypatch):
     for _ in range(2):
         sim.step()
     assert len(checked) > 4 and 0 < min(checked) < sim.store.n
+
+
+def test_substeps_keep_the_last_sort_until_particles_drift(tmp_path, monkeypatch):
+    """Between sorts a cycle's substeps refit the tree: fewer sorts, and the run is that
+    of sorting at every substep up to the order of the sums (Sedov, five levels)."""
+    import parsph.integrate.block as block
+
+    def run(resort, out):
+        sorts = []
+        original = Simulation.sort_and_build
+
+        def counted(sim):
+            sorts.append(1)
+            original(sim)
+
+        monkeypatch.setattr(block, "RESORT_DRIFT", resort)
+        monkeypatch.setattr(Simulation, "sort_and_build", counted)
+        sim, e0, e1, *_ = _run_to("sedov", ["initial.n=12", "run.t_end=0.01",
+                                            "integrator.block_levels=5"], out)
+        order = np.argsort(sim.store["id"])
+        return len(sorts), sim.store["pos"][order], e1["E_tot"]
+
+    kept = block.RESORT_DRIFT
+    n_every, pos_every, e_every = run(-1.0, tmp_path / "every")
+    n_kept, pos_kept, e_kept = run(kept, tmp_path / "kept")
+    assert n_kept < 0.5 * n_every, (n_kept, n_every)
+    assert np.max(np.abs(pos_kept - pos_every)) < 1e-9
+    assert abs(e_kept / e_every - 1.0) < 1e-9
+
+
+def test_a_periodic_wrap_is_reported():
+    """A wrapped particle would stretch its leaf across the box: the drift re-sorts."""
+    from parsph.engine.order import Ordering
+    from parsph.parallel import Domain
+    from parsph.timers import Timers
+
+    order = Ordering(load_scene("box"), Domain(MPI.COMM_SELF), Timers())
+    lo, size = order.box_lo[0], order.period[0]
+    pos = np.full((3, 3), lo + 0.5 * size)
+    assert not order.wrap_periodic(pos)
+    pos[1, 0] = lo + 1.25 * size
+    assert order.wrap_periodic(pos) and abs(pos[1, 0] - (lo + 0.25 * size)) < 1e-12

@@ -6,7 +6,7 @@ from __future__ import annotations
 import tempfile
 
 from parsph import measure
-from parsph.bench.record import timed_energy, write_json
+from parsph.bench.record import energy_key, timed_energy, write_json
 
 
 def _run_to_end(scene, comm) -> dict:
@@ -42,14 +42,16 @@ def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: st
     # one step of the block scheme compiles its kernels (the global run's are a subset)
     measure.warm(lambda: _run_to_end(scene(levels, ("run.max_steps=1",)), comm))
     g, b = _run_to_end(scene(0), comm), _run_to_end(scene(levels), comm)
+    key = energy_key(scene(0))
     result = {"case": "block", "scene": scene_name, "levels": levels, "sets": base,
+              "energy": key,
               "ranks": comm.Get_size(), "global": g, "block": b,
               "speedup": g["wall_seconds"] / b["wall_seconds"],
               "update_ratio": g["particle_updates"] / b["particle_updates"],
               "energy_error_ratio": b["energy_error"] / max(g["energy_error"], 1e-300)}
     if comm.Get_rank() == 0:
         print(f"bench block: {scene_name} to t = {load_scene(scene_name, base).run.t_end:g}, "
-              f"{levels} levels, {comm.Get_size()} rank(s)")
+              f"{levels} levels, {comm.Get_size()} rank(s), energy error of {key}")
         for label, r in (("global", g), ("block", b)):
             print(f"  {label:<7}{r['wall_seconds']:9.2f} s  {r['steps']:6d} steps "
                   f"{r['force_evaluations']:6d} evaluations {r['particle_updates']:12,d} updates"

@@ -15,10 +15,15 @@ def write_json(path: str | None, result: dict) -> None:
             json.dump(result, f, indent=2)
 
 
-def energy_error(e0: dict, e1: dict, gravity: bool) -> float:
-    """|E_1 - E_0| / |E_0| of the total energy (the time-integrated potential with
-    gravity, as the run diagnostics use; kinetic + thermal otherwise)."""
-    key = "E_tot_int" if gravity else "E_tot"
+def energy_key(scene) -> str:
+    """The total energy a run conserves: E_tot itself without gravity and with grad-h
+    SPH (its force is the gradient of the energy); with the thesis's SPH and gravity,
+    E_tot_int, whose potential is integrated in time."""
+    return "E_tot_int" if scene.gravity is not None and not scene.gradh else "E_tot"
+
+
+def energy_error(e0: dict, e1: dict, key: str) -> float:
+    """|E_1 - E_0| / |E_0| of the total energy ``key`` (see :func:`energy_key`)."""
     return abs(e1[key] - e0[key]) / max(abs(e0[key]), 1e-300)
 
 
@@ -30,4 +35,4 @@ def timed_energy(sim, work: Callable[[], Any]) -> tuple[float, float]:
     e0 = conserved(sim.view)
     _, wall = measure.timed(work, sim.domain.barrier)
     e1 = conserved(sim.view)
-    return wall, energy_error(e0, e1, sim.scene.gravity is not None)
+    return wall, energy_error(e0, e1, energy_key(sim.scene))

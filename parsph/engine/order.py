@@ -32,11 +32,17 @@ class Ordering:
         self.decomp = Decomposition(domain, max(self.leaf_size, GROUP_SIZE), d.rebalance)
         self.keys: np.ndarray | None = None
 
-    def wrap_periodic(self, pos: np.ndarray) -> None:
-        """Positions back into the box along its periodic axes (in place)."""
+    def wrap_periodic(self, pos: np.ndarray) -> bool:
+        """Positions back into the box along its periodic axes (in place); whether
+        any moved."""
+        wrapped = False
         for k in range(3):
             if self.period[k] > 0:
-                pos[:, k] = self.box_lo[k] + np.mod(pos[:, k] - self.box_lo[k], self.period[k])
+                x = pos[:, k]
+                lo, period = self.box_lo[k], self.period[k]
+                wrapped = wrapped or bool(((x < lo) | (x >= lo + period)).any())
+                x[:] = lo + np.mod(x - lo, period)
+        return wrapped
 
     def key_box(self, store: ParticleStore) -> tuple[np.ndarray, float]:
         """A cube every rank agrees on: the periodic box, or the bounding box."""

@@ -12,7 +12,7 @@ from parsph.parallel import Domain
 from parsph.particles import ParticleStore
 
 #: fields of a block-step run that a checkpoint of a global-step run lacks
-BLOCK_STATE = {"tick_begin", "tick_end", "divv", "curlv", "wgrav"}
+BLOCK_STATE = {"tick_begin", "tick_end", "divv", "curlv", "wgrav", "rho_drift", "h_drift"}
 
 
 def checkpoint_state(clock, effects, domain: Domain, output_state: dict) -> dict:
@@ -61,8 +61,9 @@ def restore(cls, path, comm=None, out_dir=None, sets=None, quiet: bool = False):
 
 def start_block_state(store: ParticleStore, missing: set) -> set:
     """The block-step fields a checkpoint of a global-step run lacks: the step
-    ticks (set at every cycle start), div v (0 until the first evaluation) and
-    the gravitational work m v . a_grav. Returns the names it added."""
+    ticks (set at every cycle start), div v (0 until the first evaluation), the
+    drift rates' offsets (0: the continuity equation until a step has measured
+    them) and the gravitational work m v . a_grav. Returns the names it added."""
     added = missing & BLOCK_STATE
     for name in added:
         store.add(name)

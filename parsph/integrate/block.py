@@ -9,8 +9,8 @@ TICKS / 2^k ticks (its level k) that begins on a multiple of its length:
   from its time-step criteria and gets the opening half kick of the next;
 * between sync points every particle drifts with its half-step velocity, and
   the force evaluation sees inactive neighbours at predicted velocities
-  (and internal energies) v + a (t - t_mid), with rho and h drifted by the
-  continuity equation and P, cs recomputed from them by the EOS stage.
+  (and internal energies) v + a (t - t_mid), with rho and h drifted at the
+  rates their last step measured and P, cs recomputed from them by the EOS stage.
 
 An integrator receives the run's :class:`parsph.engine.views.Stepping` face
 (``run`` below), never the simulation.
@@ -20,8 +20,13 @@ smallest (and never past the next output). A level may fall (shorter step) at an
 of the particle's boundaries; it may rise only where the new step's grid
 meets the current tick.
 
-Saitoh & Makino (2009, ApJ 697, L99) limiter, in both of its parts:
+Saitoh & Makino (2009, ApJ 697, L99) limiter, in both of its parts, after a
+neighbour-criterion limit:
 
+* a particle one of whose neighbours allows less than 1/C of its own step
+  (C = block_contrast, default 3; a shock, a hot neighbour) takes that
+  neighbour's criterion: its force changes on the neighbour's time scale, not
+  on its own;
 * a particle takes at most A = block_ratio (default 4) times the step of any neighbour
   (r_ij < support h_ij; without hydro, the members of its gravity walk group),
   both when it picks a new level and at a cycle start;
@@ -39,8 +44,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from parsph.particles import FIELDS, FieldSpec
+
 #: ticks per cycle: a particle may fall to 40 levels below the cycle length
 TICKS = 1 << 40
+#: the substeps of a cycle keep the order and tree topology of the last sort (each
+#: evaluation refits the boxes) until a particle may have drifted this many of its h
+RESORT_DRIFT = 1.0
+
+# the integrator's own fields (described here, next to the scheme that uses them)
+for _name, _doc in (("rho_drift", "block time steps: d ln rho/dt of the drift between a "
+                     "particle's evaluations, beyond -div v"),
+                    ("h_drift", "block time steps: d ln h/dt of the drift, beyond div v / d")):
+    FIELDS.setdefault(_name, FieldSpec((), np.float64, None, _doc, dims=(0, 0, -1)))
 
 
 def level_lengths(dt: np.ndarray, cycle: float) -> np.ndarray:
@@ -65,17 +81,42 @@ def lowest_bit(tick: int) -> int:
     return TICKS if tick == 0 else tick & -tick
 
 
+def in_ticks(dt: np.ndarray, tick: float) -> np.ndarray:
+    """Steps as whole ticks (at most the cycle), for the limiter's integer minima."""
+    return np.minimum(dt / tick, TICKS).astype(np.int64)
+
+
+def neighbour_limited(dt: np.ndarray, nearest: np.ndarray, contrast: float) -> np.ndarray:
+    """dt, or the neighbours' smallest criterion where that is below dt / contrast
+    (contrast 0: dt).
+
+    A particle next to a much faster one (the gas ahead of a shock, the cold
+    neighbours of a hot blast) feels a force that changes on the neighbour's time
+    scale: its own criteria and the Saitoh-Makino ratio let it step 2-4 times
+    longer through that change, and the two sides of a pair integrate their
+    exchange of energy differently. On Sedov 32^3 that made the energy error 15x
+    that of global steps (3.1e-3); this limit makes it 1.6x at contrast 3 (1.45x
+    the particle updates) and 0.26x at contrast 2 (1.75x), where block_ratio = 2
+    left 4.6x (1.7x the updates)."""
+    if contrast <= 0:
+        return dt
+    return np.where(contrast * nearest < dt, nearest, dt)
+
+
 class BlockLeapfrog:
     name = "leapfrog.block"
     block = True  # a step of the engine is a cycle of substeps
-    fields = ("vpred", "upred", "tick_begin", "tick_end")
 
     def __init__(self, scene) -> None:
         self.scene = scene
         self.energy = scene.energy_equation
+        self.fields = ("vpred", "upred", "tick_begin", "tick_end") + \
+            (("rho_drift", "h_drift") if scene.hydro is not None else ())
         self.levels = scene.integrator.block_levels
         # the Saitoh-Makino ratio: neighbours' steps differ by at most this factor
         self.ratio = scene.integrator.block_ratio
+        # a much faster neighbour's criterion sets the step (0: off)
+        self.contrast = scene.integrator.block_contrast
         self.updates = 0  # own particle updates in the last cycle
         self.substeps = 0  # force evaluations in the last cycle
         self.woken = 0  # steps cut short by the limiter in the last cycle
@@ -96,12 +137,14 @@ class BlockLeapfrog:
         if self.scene.integrator.dt_max > 0:
             cycle = min(cycle, self.scene.integrator.dt_max)
         self.length, tick = cycle, cycle / TICKS
-        length = level_lengths(dts, cycle)
-        length = np.minimum(length, floor_pow2(self.ratio * run.neighbour_min(length)))
+        nearest = run.neighbour_min(in_ticks(dts, tick)) * tick
+        length = level_lengths(neighbour_limited(dts, nearest, self.contrast), cycle)
+        length = np.minimum(length, floor_pow2(self.ratio * run.list_min(length)))
         run.check_dt(dom.min(float(length.min(initial=TICKS))) * tick)
         s = run.store
         s["tick_begin"] = 0
         s["tick_end"] = length
+        self._moved = 0.0  # an upper bound of any particle's drift / h since the last sort
         self._kick(run, np.arange(s.n), length, tick)  # opening half kicks
         now = 0
         self.updates = self.substeps = self.woken = 0
@@ -110,15 +153,19 @@ class BlockLeapfrog:
             nxt = int(dom.min(int(s["tick_end"].min(initial=TICKS))))
             self._drift(run, (nxt - now) * tick)
             now = nxt
-            run.sort_and_build()
+            if self._moved > RESORT_DRIFT:
+                run.sort_and_build()
+                self._moved = 0.0
             s = run.store
             active = np.flatnonzero(s["tick_end"] == now)
             self._predict(run, now, tick)
+            drifted = self._drifted(s, active)
             run.evaluate(s["vpred"], s["upred"] if self.energy else None,
                          None if active.size == s.n else active)
             self.updates += active.size
             self.substeps += 1
             self._kick(run, active, s["tick_end"][active] - s["tick_begin"][active], tick)
+            self._measure_drift(s, active, drifted, tick)
             self._after_substep(run, active, tick)
             if now < TICKS:
                 self._new_steps(run, active, now, tick)
@@ -132,17 +179,62 @@ class BlockLeapfrog:
         return np.minimum.reduce(dts) if dts else np.full(n, np.inf)
 
     def _drift(self, run, dt: float) -> None:
-        """Positions, and (with hydro) density and h by the continuity equation
-        d ln rho / dt = -div v, so that inactive neighbours are seen near their
-        present state (the active ones get theirs anew)."""
+        """Positions, and (with hydro) density and h at their drift rates, so that
+        inactive neighbours are seen near their present state (the active ones get
+        theirs anew). Positions go straight at the half-step velocity, the path of
+        the particle's own kick-drift-kick step: the parabola x + v t + a t^2 / 2,
+        closer to the trajectory between a step's ends, made the exact energy of
+        Evrard through the bounce (direct gravity, Plummer softening, 2,000
+        particles) worse, 6.5e-4 against 9.6e-5 at t = 3."""
         s = run.store
         with run.timers("integrate"):
             s["pos"] += dt * s["vel"]
-            run.wrap_periodic(s["pos"])
+            self._moved = run.domain.max(self._moved + self._drift_bound(run, dt))
             if "divv" in s:
-                grow = np.exp(-dt * s["divv"])
-                s["rho"] *= grow
-                s["h"] *= grow ** (-1.0 / self.scene.domain.dim)
+                rho_rate, h_rate = self._drift_rates(s)
+                s["rho"] *= np.exp(dt * rho_rate)
+                s["h"] *= np.exp(dt * h_rate)
+
+    def _drift_bound(self, run, dt: float) -> float:
+        """An upper bound of any own particle's drift over dt in units of its h (inf
+        without h, and after a periodic wrap: the leaf of a wrapped particle would
+        stretch across the box)."""
+        s = run.store
+        if run.wrap_periodic(s["pos"]) or "h" not in s:
+            return np.inf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            speed = np.sqrt(np.einsum("ij,ij->i", s["vel"], s["vel"])) / s["h"]
+        rate = float(speed.max(initial=0.0))
+        return dt * rate if rate < np.inf else np.inf  # h = 0 (gravity only): NaN or inf
+
+    def _drift_rates(self, s, rows=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """d ln rho/dt and d ln h/dt of the drift: the continuity equation (-div v,
+        div v / d) plus what it missed over the particle's last step. The SPH density
+        with the k-th-neighbour h does not follow the continuity equation exactly: on
+        Evrard the continuity-drifted rho and h missed the evaluated ones by O(dt) at
+        a step's end (mean |ln rho| 1.4e-3 at courant 0.3, 0.67e-3 at 0.15), an error of
+        first order in the forces active neighbours feel and in the energy."""
+        divv = s["divv"][rows]
+        return s["rho_drift"][rows] - divv, s["h_drift"][rows] + divv / self.scene.domain.dim
+
+    def _drifted(self, s, active: np.ndarray) -> tuple | None:
+        """rho, h and their drift rates of the active rows before their evaluation."""
+        if "divv" not in s:
+            return None
+        return (s["rho"][active], s["h"][active]) + self._drift_rates(s, active)
+
+    def _measure_drift(self, s, active: np.ndarray, drifted: tuple | None, tick: float) -> None:
+        """After an evaluation: the next drift of the active rows goes at the mean
+        rates of the step that ended, ln(rho_end / rho_begin) / dt (the rate the
+        drift took plus what it missed), stored beyond the new continuity rates."""
+        if drifted is None:
+            return
+        rho, h, rho_rate, h_rate = drifted
+        dt = (s["tick_end"][active] - s["tick_begin"][active]) * tick
+        divv = s["divv"][active]
+        s["rho_drift"][active] = rho_rate + np.log(s["rho"][active] / rho) / dt + divv
+        s["h_drift"][active] = h_rate + np.log(s["h"][active] / h) / dt - \
+            divv / self.scene.domain.dim
 
     def _kick(self, run, rows: np.ndarray, length: np.ndarray, tick: float) -> None:
         """Half kicks of ``rows`` over steps of ``length`` ticks."""
@@ -169,11 +261,14 @@ class BlockLeapfrog:
         run.after_particle_steps(active, dt)
 
     def _new_steps(self, run, active: np.ndarray, now: int, tick: float) -> None:
-        """New steps for the active particles (their criteria, at most block_ratio
-        times any neighbour's step, on a grid that meets ``now``), the wake-ups of
-        their neighbours and their opening kicks."""
+        """New steps for the active particles (their criteria or a much shorter
+        neighbour's, at most block_ratio times any neighbour's step, on a grid that
+        meets ``now``), the wake-ups of their neighbours and their opening kicks."""
         s = run.store
-        want = level_lengths(self._criteria(run)[active], self.length)
+        dts = self._criteria(run)
+        nearest = run.list_min(in_ticks(dts, tick)) * tick
+        want = level_lengths(neighbour_limited(dts[active], nearest, self.contrast),
+                             self.length)
         cap = run.list_min(s["tick_end"] - s["tick_begin"])
         want = np.minimum(want, floor_pow2(self.ratio * cap))
         want = np.minimum(want, lowest_bit(now))
@@ -194,6 +289,8 @@ class BlockLeapfrog:
         rows = np.flatnonzero(woken)
         if rows.size:
             # the opening kick was for the whole step: take back the part past the new end
+            # (the position it drifted with the longer step's velocity stays: moving it
+            # onto the shortened step's path changed no measured energy error)
             self._kick(run, rows, end[rows] - s["tick_end"][rows], tick)
             s["tick_end"][rows] = end[rows]
         self.woken += rows.size

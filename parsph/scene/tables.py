@@ -126,6 +126,10 @@ class IntegratorParams:
     block_ratio: int = param(4, "block time steps: neighbours' steps differ by at most this "
                              "factor (Saitoh-Makino limiter; 2 costs more and conserves "
                              "energy better in shocks)", choices=(2, 4, 8))
+    block_contrast: float = param(3.0, "block time steps: a neighbour whose criterion is "
+                                  "below 1/block_contrast of a particle's own sets its step "
+                                  "(2 costs more and conserves energy better; 0: off)",
+                                  min=0.0)
     dt_min: float = param(1e-12, "time-step floor: the run stops with a diagnosis below it",
                           unit="time", min=0.0)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from parsph.tree.octree import box_box_dist2, min_image
+from parsph.tree.octree import min_image, span_box_dist2
 
 #: particles per walk group, of the neighbour walks and of the gravity walks alike
 GROUP_SIZE = 64
@@ -47,10 +47,11 @@ def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def gather_candidates(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi, period,
-                      cand, spread=0.0):
+def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi,
+                      period, cand, spread=0.0):
     """Indices of the particles of every leaf whose box comes within
-    rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the group's box (spread 1:
+    rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the box glo..ghi (a
+    group's node box, or the box of its active particles; spread 1:
     2 coef max(hg, hmax[node])), in key order. Returns the count, or -1 if ``cand`` is
     too small."""
     nn = start.size
@@ -58,7 +59,7 @@ def gather_candidates(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo
     node = 0
     while node < nn:
         reach = rfix + coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
-        if box_box_dist2(box_lo, box_hi, group, node, period) >= reach * reach:
+        if span_box_dist2(glo, ghi, box_lo, box_hi, node, period) >= reach * reach:
             node = nxt[node]
         elif leaf[node]:
             for j in range(start[node], end[node]):
@@ -70,6 +71,25 @@ def gather_candidates(group, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo
         else:
             node += 1
     return m
+
+
+@njit(cache=True, inline="always")
+def group_box(pos, weight, wlo, active, a, b, lo, glo, ghi) -> float:
+    """The box glo..ghi of rows a..b-1 flagged in ``active[i - lo]`` (all when None),
+    and the largest ``weight[i - wlo]`` among them. With block time steps a group is often only partly
+    active: its own particles' box gathers fewer candidates than the node's box, and
+    the same ones within reach of them (so the same lists, the same bits)."""
+    wmax = 0.0
+    for k in range(3):
+        glo[k] = np.inf
+        ghi[k] = -np.inf
+    for i in range(a, b):
+        if active is None or active[i - lo]:
+            wmax = max(wmax, weight[i - wlo])
+            for k in range(3):
+                glo[k] = min(glo[k], pos[i, k])
+                ghi[k] = max(ghi[k], pos[i, k])
+    return wmax
 
 
 @njit(cache=True, inline="always")

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
-                                gather_candidates, groups_of_range)
+                                gather_candidates, group_box, groups_of_range)
 
 @njit(cache=True)
 def compact_lists(off, idx, rows):
@@ -94,6 +94,8 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
     """The lists of the targets in groups g0..g1-1, appended to idx[m:cap] (off[i - lo]:
     where i's list starts). Returns the new end, -1 if idx[:cap] is full, -2 if ``cand`` is."""
     cpos = np.empty((3, cand.size))
+    glo = np.empty(3)
+    ghi = np.empty(3)
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
     for g in range(g0, g1):
@@ -104,8 +106,9 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             for i in range(a, b):
                 off[i - lo] = m
             continue
-        nc = gather_candidates(gnode, 0.0, half, hmax[gnode], hmax, start, end, nxt, leaf,
-                               box_lo, box_hi, period, cand, spread)
+        hg = group_box(pos, h, 0, active, a, b, lo, glo, ghi)
+        nc = gather_candidates(glo, ghi, 0.0, half, hg, hmax, start, end, nxt, leaf, box_lo,
+                               box_hi, period, cand, spread)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)

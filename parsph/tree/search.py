@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
-                                gather_candidates, groups_of_range)
+                                gather_candidates, group_box, groups_of_range)
 from parsph.tree.groups import list_minimum, walk_groups  # noqa: F401  (re-exported)
 from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,  # noqa: F401
                                          group_neighbour_lists_threaded)
@@ -242,6 +242,8 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     d2 = np.empty(cand.size)
     one = np.empty(1, np.int64)
     res = np.empty(1)
+    glo = np.empty(3)
+    ghi = np.empty(3)
     for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
@@ -252,12 +254,9 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
             for i in range(a, b):
                 out[i - lo] = 0.0
             continue
-        rg = 0.0
-        for i in range(a, b):
-            if active is None or active[i - lo]:
-                rg = max(rg, guess[i - lo])
-        nc = gather_candidates(gnode, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand)
+        rg = group_box(pos, guess, lo, active, a, b, lo, glo, ghi)
+        nc = gather_candidates(glo, ghi, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf,
+                               box_lo, box_hi, period, cand)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
