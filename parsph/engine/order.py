@@ -5,6 +5,7 @@ what makes results independent of the rank count."""
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from parsph.parallel import Domain
 from parsph.parallel.decompose import Decomposition
@@ -13,6 +14,19 @@ from parsph.timers import Timers
 from parsph.tree import morton_keys, sort_order
 from parsph.tree.octree import build_forest
 from parsph.tree.groups import GROUP_SIZE
+
+
+@njit(cache=True)
+def wrap_axis(pos, k, lo, period) -> bool:
+    """pos[:, k] = lo + (pos[:, k] - lo) mod period for every particle (the float
+    modulo of numpy and numba agree bit for bit); whether any was outside."""
+    wrapped = False
+    hi = lo + period
+    for i in range(pos.shape[0]):
+        x = pos[i, k]
+        wrapped |= (x < lo) | (x >= hi)
+        pos[i, k] = lo + (x - lo) % period
+    return wrapped
 
 
 class Ordering:
@@ -38,10 +52,7 @@ class Ordering:
         wrapped = False
         for k in range(3):
             if self.period[k] > 0:
-                x = pos[:, k]
-                lo, period = self.box_lo[k], self.period[k]
-                wrapped = wrapped or bool(((x < lo) | (x >= lo + period)).any())
-                x[:] = lo + np.mod(x - lo, period)
+                wrapped = wrap_axis(pos, k, self.box_lo[k], self.period[k]) or wrapped
         return wrapped
 
     def key_box(self, store: ParticleStore) -> tuple[np.ndarray, float]:

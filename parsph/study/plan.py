@@ -60,12 +60,14 @@ def knob_sets(knob: str, value) -> tuple[str, list[str]]:
             return value, ["integrator.kind=leapfrog"]
         return f"heun {value:g}", ["integrator.kind=heun", f"integrator.tolerance={value}"]
     if knob == "block":
-        levels, _, ratio = str(value).partition("/")
+        levels, ratio, contrast = (str(value).split("/") + ["", ""])[:3]
         if levels == "0":
             return "global steps", ["integrator.block_levels=0"]
-        return (f"{levels} levels" + (f", ratio {ratio}" if ratio else ""),
+        return (f"{levels} levels" + (f", ratio {ratio}" if ratio else "") +
+                (f", contrast {contrast}" if contrast else ""),
                 [f"integrator.block_levels={levels}"] +
-                ([f"integrator.block_ratio={ratio}"] if ratio else []))
+                ([f"integrator.block_ratio={ratio}"] if ratio else []) +
+                ([f"integrator.block_contrast={contrast}"] if contrast else []))
     return f"{value}", [f"hydro.{knob}={value}"]
 
 

@@ -51,8 +51,9 @@ VALUES = {
     # Heun's error control sets its step count: its default 1e-3 takes 16x the
     # leapfrog's steps on the Sedov blast, so quick mode uses the loosest tolerance
     "integrator": {"quick": ("leapfrog", 0.03), "full": ("leapfrog", 0.03, 0.01, 0.001)},
-    # block time steps: levels (0: one global step), "L/2" with the tighter limiter
-    "block": {"quick": (0, 4), "full": (0, 2, 3, 4, "4/2", 5, "5/2")},
+    # block time steps: levels (0: one global step), "L/2" with the tighter ratio,
+    # "L//2" with the sharper neighbour-criterion limit
+    "block": {"quick": (0, 4), "full": (0, 2, 3, 4, "4/2", "4//2", 5, "5/2", "5//2")},
 }
 
 

@@ -282,13 +282,3 @@ def span_box_dist2(glo, ghi, box_lo, box_hi, b, period) -> float:
         g = _gap_periodic(glo[k], ghi[k], box_lo[b, k], box_hi[b, k], period[k])
         d2 += g * g
     return d2
-
-
-@njit(cache=True, inline="always")
-def box_box_dist2(box_lo, box_hi, a, b, period) -> float:
-    """Squared distance between the boxes of nodes a and b (periodic where period > 0)."""
-    d2 = 0.0
-    for k in range(3):
-        g = _gap_periodic(box_lo[a, k], box_hi[a, k], box_lo[b, k], box_hi[b, k], period[k])
-        d2 += g * g
-    return d2

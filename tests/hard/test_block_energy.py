@@ -39,7 +39,7 @@ def factors(c: float) -> list[str]:
 
 def test_sedov_energy_within_global_steps(tmp_path):
     """Sedov, 20^3 to t = 0.05, five levels, block_ratio 4. Measured |dE/E|:
-    1.7e-4 global, 6e-5 block."""
+    1.7e-4 global, 9.1e-5 block."""
     sets = ["initial.n=20", "run.t_end=0.05"]
     glob = energy_errors("sedov", sets, tmp_path / "global")[-1]
     block = energy_errors("sedov", sets + ["integrator.block_levels=5"], tmp_path / "block")[-1]
