@@ -49,6 +49,12 @@ def test_block_steps_need_leapfrog():
         load_scene("sphere", ["integrator.kind=heun", "integrator.block_levels=3"])
 
 
+@pytest.mark.parametrize("value", ["0.5", "-1", "nan", "inf"])
+def test_block_contrast_must_shorten_steps(value):
+    with pytest.raises(SceneError, match="block_contrast"):
+        load_scene("sedov", ["integrator.block_levels=3", f"integrator.block_contrast={value}"])
+
+
 def _initialised(name, sets, tmp_path):
     sim = Simulation(load_scene(name, sets + ["run.snapshots=false", "run.output_every=0"]),
                      comm=MPI.COMM_SELF, out_dir=tmp_path, quiet=True)

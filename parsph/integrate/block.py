@@ -100,7 +100,7 @@ def neighbour_limited(dt: np.ndarray, nearest: np.ndarray, contrast: float) -> n
     left 4.6x (1.7x the updates)."""
     if contrast <= 0:
         return dt
-    return np.where(contrast * nearest < dt, nearest, dt)
+    return np.where(contrast * nearest < dt, np.minimum(nearest, dt), dt)
 
 
 class BlockLeapfrog:

@@ -57,6 +57,10 @@ def _check_combination(s: Scene) -> None:
         raise SceneError(f"integrator.block_levels = {s.integrator.block_levels} needs "
                          f"kind = 'leapfrog' (block steps are a leapfrog; '{s.integrator.kind}' "
                          "has one step for all)")
+    if 0.0 < s.integrator.block_contrast < 1.0:
+        raise SceneError(f"integrator.block_contrast = {s.integrator.block_contrast:g} must be "
+                         "0 (off) or at least 1: a neighbour's criterion may only shorten a "
+                         "step")
     if s.eos is not None and s.hydro is None:
         raise SceneError("[eos] is set but [hydro] is not: add [hydro] or remove [eos]")
     if s.viscosity is not None and s.hydro is None:
