@@ -18,6 +18,26 @@ def test_bench_reports_accuracy_beside_speed(tmp_path):
     h = bench.run_bench("hydro_box", 10, 2, None, MPI.COMM_SELF)
     assert h["particles"] == 1000 and "rms_force_error" not in h
     assert h["energy_error"] < 1e-4  # kinetic + thermal: SPH conserves it to dt^2
+    # the machine score measured around the timed steps, and the rate divided by it
+    m = h["machine_score"]
+    assert set(m) == {"before", "after", "reference", "score"} and m["score"] > 0
+    assert abs(h["updates_per_second_per_score"] * m["score"] / h["updates_per_second"] - 1) \
+        < 1e-12
+
+
+def test_machine_score_is_the_mean_ratio_to_the_reference():
+    from parsph.bench.machine import REFERENCE, machine_rates, machine_score, scored
+
+    assert abs(machine_score(REFERENCE) - 1.0) < 1e-12
+    assert abs(machine_score({k: 2.0 * v for k, v in REFERENCE.items()}) - 2.0) < 1e-12
+    # twice the compute, half the memory rate: the geometric mean stays 1
+    mixed = dict(zip(REFERENCE, (2.0 * REFERENCE["compute_mevals_per_s"],
+                                 0.5 * REFERENCE["memory_gb_per_s"])))
+    assert abs(machine_score(mixed) - 1.0) < 1e-12
+    rates = machine_rates()
+    assert all(np.isfinite(v) and v > 0 for v in rates.values())
+    half = {k: 0.5 * v for k, v in REFERENCE.items()}
+    assert abs(scored(half, half)["score"] - 0.5) < 1e-12
 
 
 def test_size_fit_recovers_a_power_law(monkeypatch):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import tempfile
 
 from parsph import measure
+from parsph.bench.machine import machine_rates, scored
 from parsph.bench.record import energy_key, timed_energy, write_json
 
 
@@ -41,10 +42,12 @@ def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: st
 
     # one step of the block scheme compiles its kernels (the global run's are a subset)
     measure.warm(lambda: _run_to_end(scene(levels, ("run.max_steps=1",)), comm))
+    before = machine_rates()
     g, b = _run_to_end(scene(0), comm), _run_to_end(scene(levels), comm)
+    machine = scored(before, machine_rates())
     key = energy_key(scene(0))
     result = {"case": "block", "scene": scene_name, "levels": levels, "sets": base,
-              "energy": key,
+              "energy": key, "machine_score": machine,
               "ranks": comm.Get_size(), "global": g, "block": b,
               "speedup": g["wall_seconds"] / b["wall_seconds"],
               "update_ratio": g["particle_updates"] / b["particle_updates"],
@@ -59,5 +62,7 @@ def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: st
                   (f"  woken {r['woken']:,}" if label == "block" else ""))
         print(f"  block steps: {result['speedup']:.2f}x faster, {result['update_ratio']:.2f}x "
               f"fewer updates, energy error x {result['energy_error_ratio']:.2f}")
+        print(f"  machine score {machine['score']:.2f} (fixed loops before and after; "
+              "1.0 = reference)")
         write_json(json_path, result)
     return result

@@ -10,6 +10,7 @@ import numpy as np
 
 from parsph import measure
 from parsph.analysis.errors import force_error
+from parsph.bench.machine import machine_rates, scored
 from parsph.bench.record import timed_energy, write_json
 from parsph.bench.snapshot import snapshot_bench
 from parsph.bench.traffic import logged, memory, store_bytes
@@ -59,7 +60,9 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         gath0 = dom.bytes_gathered
         steps_logged = logged(dom, lambda: [sim.step() for _ in range(steps)])
         traffic: dict = {}
+        before = machine_rates()
         wall, energy = timed_energy(sim, lambda: traffic.update(steps_logged()))
+        machine = scored(before, machine_rates())
         sim.output.close()
     nranks = dom.size
     n_total = dom.n_total()
@@ -81,6 +84,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
         "first_step_seconds_incl_compile": compile_s,
         "phases_seconds_per_step": {k: v / steps for k, v in sim.timers.total.items() if v > 0},
         "machine": platform.processor() or platform.machine(),
+        "machine_score": machine,
+        "updates_per_second_per_score": rate / machine["score"],
         **{f"{k}_per_rank{PER_STEP.get(k, '')}": v for k, v in per_rank.items()},
         "cost_imbalance": float(cost.max() / cost.mean()),
         "energy_error": energy,
@@ -101,6 +106,9 @@ def _print_report(result: dict, wall: float) -> None:
           f"N_N = {result['n_neigh']}, {steps} steps")
     print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
           f"first step incl. compile {result['first_step_seconds_incl_compile']:.1f} s")
+    m = result["machine_score"]
+    print(f"  machine score {m['score']:.2f} (fixed loops before/after, 1.0 = reference): "
+          f"{rate / m['score']:,.0f} updates/s per unit score")
     print(f"  energy error over the timed steps {result['energy_error']:.2e} "
           f"(|Delta E| / |E|)")
     if "rms_force_error" in result:
