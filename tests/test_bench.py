@@ -3,6 +3,7 @@ and the cost-against-N fit recovers a known law."""
 import json
 
 import numpy as np
+import pytest
 from mpi4py import MPI
 
 from parsph import bench
@@ -183,3 +184,27 @@ def test_timed_keeps_the_fastest_and_the_last_result():
                                  clock=lambda: next(ticks), agree=lambda s: 10 * s)
     assert (result, best) == (3, 20.0)
     assert measure.warm(lambda: None) >= 0.0
+
+
+def test_bench_history_keeps_the_rate_per_score(tmp_path, monkeypatch):
+    """tools/bench_history.py: a bench result becomes one history line, and the table
+    and trend plot come from the lines."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_history", Path(__file__).resolve().parents[1] / "tools" / "bench_history.py")
+    history = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(history)
+    result = {"case": "hydro_box", "particles": 64000, "ranks": 1, "updates_per_second": 1.5e5,
+              "machine_score": {"score": 1.25}, "updates_per_second_per_score": 1.2e5}
+    line = history.record(result)
+    assert line["updates_per_second_per_score"] == 120000 and line["machine_score"] == 1.25
+    path = tmp_path / "history.jsonl"
+    path.write_text(json.dumps(line) + "\n" + json.dumps(line) + "\n")
+    rows = history.read(path)
+    assert rows == [line, line]
+    history.show(rows, str(tmp_path / "trend.png"))
+    assert (tmp_path / "trend.png").stat().st_size > 1000
+    with pytest.raises(SystemExit):
+        history.record({"case": "block"})

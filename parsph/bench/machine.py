@@ -59,22 +59,23 @@ def _stream_sum(a: np.ndarray) -> float:
     return total
 
 
-def _best_seconds(work, repeats: int = 3) -> float:
-    best = math.inf
+def _median_seconds(work, repeats: int = 5) -> float:
+    """The median of ``repeats`` timings: the machine's pace now, not its best moment."""
+    seconds = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         work()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        seconds.append(time.perf_counter() - t0)
+    return float(np.median(seconds))
 
 
 def machine_rates() -> dict[str, float]:
-    """The two loops' rates now (fastest of three timings each, compiled first)."""
+    """The two loops' rates now (the median of five timings each, compiled first)."""
     _kernel_sweep(1000)
     data = np.ones(MEMORY_BYTES // 8)
     _stream_sum(data[:1000])
-    compute = _best_seconds(lambda: _kernel_sweep(COMPUTE_N))
-    memory = _best_seconds(lambda: _stream_sum(data))
+    compute = _median_seconds(lambda: _kernel_sweep(COMPUTE_N))
+    memory = _median_seconds(lambda: _stream_sum(data))
     return {"compute_mevals_per_s": COMPUTE_N / compute / 1e6,
             "memory_gb_per_s": MEMORY_BYTES / memory / 1e9}
 
