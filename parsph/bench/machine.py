@@ -31,7 +31,7 @@ COMPUTE_N = 20_000_000
 MEMORY_BYTES = 64 << 20
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
 def _kernel_sweep(n: int) -> float:
     """sum of W(q) + dW(q) of the M4 spline over n radii q in [0, 2): a fixed,
     branchy arithmetic loop like the pair loops' (returned so it is not elided)."""
@@ -81,7 +81,7 @@ def machine_rates() -> dict[str, float]:
 
 
 def machine_score(rates: dict[str, float]) -> float:
-    """Geometric mean of the rates over their REFERENCE values (1.0: a quiet machine)."""
+    """Geometric mean of the rates over their REFERENCE values (1.0: the reference)."""
     ratios = [rates[k] / REFERENCE[k] for k in REFERENCE]
     return float(math.exp(sum(math.log(r) for r in ratios) / len(ratios)))
 

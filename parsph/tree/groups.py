@@ -76,9 +76,10 @@ def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box
 @njit(cache=True, inline="always")
 def group_box(pos, weight, wlo, active, a, b, lo, glo, ghi) -> float:
     """The box glo..ghi of rows a..b-1 flagged in ``active[i - lo]`` (all when None),
-    and the largest ``weight[i - wlo]`` among them. With block time steps a group is often only partly
-    active: its own particles' box gathers fewer candidates than the node's box, and
-    the same ones within reach of them (so the same lists, the same bits)."""
+    and the largest ``weight[i - wlo]`` among them. With block time steps a group is
+    often only partly active: its active particles' box gathers fewer candidates than
+    the node's box, and the same ones within reach of them (the same lists and bits).
+    The gravity walk forms the same box in line, beside its per-group minima."""
     wmax = 0.0
     for k in range(3):
         glo[k] = np.inf
