@@ -11,8 +11,10 @@ from parsph.engine import Simulation
 from parsph.errors import SceneError
 from parsph.integrate.block import (TICKS, BlockLeapfrog, floor_pow2, in_ticks, level_lengths,
                                     lowest_bit, neighbour_limited)
+from parsph.integrate.block_arrays import kick_rows, predict_all
 from parsph.io.diagnostics import conserved
 from parsph.scene import load_scene
+from parsph.tree.groups import scatter_minimum
 
 
 def test_level_lengths_are_the_longest_powers_of_two_that_fit():
@@ -42,6 +44,40 @@ def test_a_much_faster_neighbour_sets_the_level():
     tick = 3.0 / TICKS  # criteria in whole ticks, never past the cycle
     got = in_ticks(np.array([3.0, 1.5, 7.0, np.inf, 0.0]), tick)
     assert got.tolist() == [TICKS, TICKS // 2, TICKS, TICKS, 0]
+
+
+def test_substep_loops_match_numpy_bit_for_bit():
+    """The kick, prediction and reverse-minimum loops give numpy's bits."""
+    rng = np.random.default_rng(3)
+    n = 500
+    vel, acc = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    u, du = rng.random(n), rng.normal(size=n)
+    rows = np.sort(rng.choice(n, 120, replace=False))
+    half = rng.random(rows.size) * 1e-3
+    v, w = vel.copy(), u.copy()
+    kick_rows(v, acc, rows, half)
+    kick_rows(w, du, rows, half)
+    vel[rows] += half[:, None] * acc[rows]
+    u[rows] += half * du[rows]
+    assert np.array_equal(v, vel) and np.array_equal(w, u)
+    tick = 0.7 / TICKS
+    tb = rng.integers(0, TICKS >> 2, n)
+    te = tb + (TICKS >> rng.integers(3, 30, n))
+    now = int(te.max())
+    ahead = (now - 0.5 * (tb + te)) * tick
+    out, uout = np.empty_like(vel), np.empty_like(u)
+    predict_all(vel, acc, tb, te, now, tick, out)
+    predict_all(u, du, tb, te, now, tick, uout)
+    assert np.array_equal(out, vel + ahead[:, None] * acc)
+    assert np.array_equal(uout, u + ahead * du)
+    off = np.concatenate([[0], np.cumsum(rng.integers(0, 9, 60))])
+    idx = rng.integers(0, 80, off[-1])
+    values = rng.integers(0, 1000, 60)
+    got = np.full(80, TICKS, np.int64)
+    scatter_minimum(off, idx, values, got)
+    want = np.full(80, TICKS, np.int64)
+    np.minimum.at(want, idx, np.repeat(values, np.diff(off)))
+    assert np.array_equal(got, want) and (got < TICKS).any()
 
 
 def test_block_steps_need_leapfrog():

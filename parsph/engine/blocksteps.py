@@ -8,7 +8,7 @@ import numpy as np
 
 from parsph.integrate.block import TICKS
 from parsph.particles import ParticleStore
-from parsph.tree.groups import GROUP_SIZE, list_minimum, walk_groups
+from parsph.tree.groups import GROUP_SIZE, list_minimum, scatter_minimum, walk_groups
 
 
 class NeighbourMinima:
@@ -64,7 +64,7 @@ class NeighbourMinima:
             return self._group_min(store, work)
         nl = halo.n_lower if ctx.distributed else 0
         work = np.full(n + (halo.n_ghosts if ctx.distributed else 0), TICKS, np.int64)
-        np.minimum.at(work, ctx.nbr_idx, np.repeat(values, np.diff(ctx.nbr_off)))
+        scatter_minimum(ctx.nbr_off, ctx.nbr_idx, values, work)
         own = work[nl:nl + n].copy()
         if ctx.distributed:
             with self.timers("exchange"):

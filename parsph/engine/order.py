@@ -18,14 +18,17 @@ from parsph.tree.groups import GROUP_SIZE
 
 @njit(cache=True)
 def wrap_axis(pos, k, lo, period) -> bool:
-    """pos[:, k] = lo + (pos[:, k] - lo) mod period for every particle (the float
-    modulo of numpy and numba agree bit for bit); whether any was outside."""
+    """pos[:, k] = lo + (pos[:, k] - lo) mod period for every particle outside
+    [lo, lo + period); whether any was. The float modulo costs 1 ms per 32^3
+    particles and axis, and block steps wrap at every substep: only the few
+    particles that crossed take it."""
     wrapped = False
     hi = lo + period
     for i in range(pos.shape[0]):
         x = pos[i, k]
-        wrapped |= (x < lo) | (x >= hi)
-        pos[i, k] = lo + (x - lo) % period
+        if (x < lo) | (x >= hi):
+            wrapped = True
+            pos[i, k] = lo + (x - lo) % period
     return wrapped
 
 

@@ -12,7 +12,8 @@ from parsph.parallel import Domain
 from parsph.particles import ParticleStore
 
 #: fields of a block-step run that a checkpoint of a global-step run lacks
-BLOCK_STATE = {"tick_begin", "tick_end", "divv", "curlv", "wgrav", "rho_drift", "h_drift"}
+BLOCK_STATE = {"tick_begin", "tick_end", "divv", "curlv", "wgrav", "rho_drift", "h_drift",
+               "omega_drift", "zeta_drift"}
 
 
 def checkpoint_state(clock, effects, domain: Domain, output_state: dict) -> dict:

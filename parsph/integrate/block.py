@@ -9,8 +9,9 @@ TICKS / 2^k ticks (its level k) that begins on a multiple of its length:
   from its time-step criteria and gets the opening half kick of the next;
 * between sync points every particle drifts with its half-step velocity, and
   the force evaluation sees inactive neighbours at predicted velocities
-  (and internal energies) v + a (t - t_mid), with rho and h drifted at the
-  rates their last step measured and P, cs recomputed from them by the EOS stage.
+  (and internal energies) v + a (t - t_mid), with rho and h (and grad-h's Omega
+  and softening term zeta) drifted at the rates their last step measured and
+  P, cs recomputed from them by the EOS stage.
 
 An integrator receives the run's :class:`parsph.engine.views.Stepping` face
 (``run`` below), never the simulation.
@@ -44,7 +45,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from parsph.integrate.block_arrays import kick_rows, predict_all
 from parsph.particles import FIELDS, FieldSpec
+from parsph.physics.density import softening_term
 
 #: ticks per cycle: a particle may fall to 40 levels below the cycle length
 TICKS = 1 << 40
@@ -55,7 +58,10 @@ RESORT_DRIFT = 1.0
 # the integrator's own fields (described here, next to the scheme that uses them)
 for _name, _doc in (("rho_drift", "block time steps: d ln rho/dt of the drift between a "
                      "particle's evaluations, beyond -div v"),
-                    ("h_drift", "block time steps: d ln h/dt of the drift, beyond div v / d")):
+                    ("h_drift", "block time steps: d ln h/dt of the drift, beyond div v / d"),
+                    ("omega_drift", "block time steps: d Omega/dt of the drift (grad-h)"),
+                    ("zeta_drift", "block time steps: d zeta/dt of the drift (grad-h "
+                     "softening term)")):
     FIELDS.setdefault(_name, FieldSpec((), np.float64, None, _doc, dims=(0, 0, -1)))
 
 
@@ -110,8 +116,13 @@ class BlockLeapfrog:
     def __init__(self, scene) -> None:
         self.scene = scene
         self.energy = scene.energy_equation
+        #: grad-h's Omega and the softening term zeta, drifted at the rates their last
+        #: step measured (they enter the forces on active neighbours)
+        self.linear = (("omega",) if scene.gradh else ()) + \
+            (("zeta",) if softening_term(scene) is not None else ())
         self.fields = ("vpred", "upred", "tick_begin", "tick_end") + \
-            (("rho_drift", "h_drift") if scene.hydro is not None else ())
+            (("rho_drift", "h_drift") if scene.hydro is not None else ()) + \
+            tuple(name + "_drift" for name in self.linear)
         self.levels = scene.integrator.block_levels
         # the Saitoh-Makino ratio: neighbours' steps differ by at most this factor
         self.ratio = scene.integrator.block_ratio
@@ -194,6 +205,8 @@ class BlockLeapfrog:
                 rho_rate, h_rate = self._drift_rates(s)
                 s["rho"] *= np.exp(dt * rho_rate)
                 s["h"] *= np.exp(dt * h_rate)
+                for name in self.linear:
+                    s[name] += dt * s[name + "_drift"]
 
     def _drift_bound(self, run, dt: float) -> float:
         """An upper bound of any own particle's drift over dt in units of its h (inf
@@ -221,7 +234,8 @@ class BlockLeapfrog:
         """rho, h and their drift rates of the active rows before their evaluation."""
         if "divv" not in s:
             return None
-        return (s["rho"][active], s["h"][active]) + self._drift_rates(s, active)
+        return (s["rho"][active], s["h"][active]) + self._drift_rates(s, active) + \
+            tuple(s[name][active] for name in self.linear)
 
     def _measure_drift(self, s, active: np.ndarray, drifted: tuple | None, tick: float) -> None:
         """After an evaluation: the next drift of the active rows goes at the mean
@@ -229,8 +243,10 @@ class BlockLeapfrog:
         drift took plus what it missed), stored beyond the new continuity rates."""
         if drifted is None:
             return
-        rho, h, rho_rate, h_rate = drifted
+        rho, h, rho_rate, h_rate = drifted[:4]
         dt = (s["tick_end"][active] - s["tick_begin"][active]) * tick
+        for name, before in zip(self.linear, drifted[4:]):
+            s[name + "_drift"][active] += (s[name][active] - before) / dt
         divv = s["divv"][active]
         s["rho_drift"][active] = rho_rate + np.log(s["rho"][active] / rho) / dt + divv
         s["h_drift"][active] = h_rate + np.log(s["h"][active] / h) / dt - \
@@ -241,18 +257,18 @@ class BlockLeapfrog:
         s = run.store
         half = 0.5 * length * tick
         with run.timers("integrate"):
-            s["vel"][rows] += half[:, None] * s["acc"][rows]
+            kick_rows(s["vel"], s["acc"], rows, half)
             if self.energy:
-                s["u"][rows] += half * s["du"][rows]
+                kick_rows(s["u"], s["du"], rows, half)
 
     def _predict(self, run, now: int, tick: float) -> None:
         """vpred, upred: every particle at tick ``now`` from its half-step values."""
         s = run.store
         with run.timers("integrate"):
-            ahead = (now - 0.5 * (s["tick_begin"] + s["tick_end"])) * tick
-            s["vpred"] = s["vel"] + ahead[:, None] * s["acc"]
+            tb, te = s["tick_begin"], s["tick_end"]
+            predict_all(s["vel"], s["acc"], tb, te, now, tick, s["vpred"])
             if self.energy:
-                s["upred"] = s["u"] + ahead * s["du"]
+                predict_all(s["u"], s["du"], tb, te, now, tick, s["upred"])
 
     def _after_substep(self, run, active: np.ndarray, tick: float) -> None:
         """The effects' hooks for the particles whose steps just ended."""

@@ -135,3 +135,14 @@ def list_minimum(off, idx, values):
             m = min(m, values[idx[n]])
         out[t] = m
     return out
+
+
+@njit(cache=True)
+def scatter_minimum(off, idx, values, out):
+    """The reverse of :func:`list_minimum`, in place: out[j] = min(out[j], values[t])
+    for every target t whose list off[t]:off[t + 1] holds row j."""
+    for t in range(off.size - 1):
+        v = values[t]
+        for n in range(off[t], off[t + 1]):
+            if v < out[idx[n]]:
+                out[idx[n]] = v
