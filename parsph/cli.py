@@ -8,6 +8,17 @@ import traceback
 from parsph.errors import ParsphError
 
 
+def _positive_int(text: str) -> int:
+    """An argparse type: an integer of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="parsph", description="SPH with self-gravity on MPI ranks")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -88,7 +99,10 @@ def _parser() -> argparse.ArgumentParser:
                       help="small sizes, three values per knob (a few minutes on 2 cores)")
     mode.add_argument("--full", action="store_true", help="the sizes of the validation tests")
     p.add_argument("--out", default="study", help="output folder (default study/)")
-    sub.add_parser("warmup", help="compile and cache the numba kernels")
+    p = sub.add_parser("warmup", help="compile and cache the numba kernels")
+    p.add_argument("--jobs", type=_positive_int, default=None,
+                   help="compiling processes (default: 2 on a machine with two or more "
+                        "cores, 1 under an MPI launcher)")
     p = sub.add_parser("plot", help="figures from snapshots and run folders (PNG)")
     p.add_argument("what", choices=["energies", "column", "slice", "temperature", "molecular",
                                     "profile"],
@@ -180,7 +194,7 @@ def _dispatch(args, comm) -> int:
         from parsph.parallel.domain import self_comm
         from parsph.warmup import warmup
 
-        warmup(verbose=comm.Get_rank() == 0, comm=self_comm())
+        warmup(verbose=comm.Get_rank() == 0, comm=self_comm(), jobs=args.jobs)
         return 0
     if args.command == "study":
         from parsph.study import run_study

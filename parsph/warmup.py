@@ -1,9 +1,21 @@
 """Compile (and cache) the numba kernels by running tiny versions of the
-scene variants: one specialisation per combination of active terms."""
+scene variants: one specialisation per combination of active terms.
+
+numba compiles on one core, so on a machine with more the variants run in
+two processes at once: the hydro variants (the SPH loops) in one, the gravity
+variants (the tree walks) in the other. Kernels both need may compile twice,
+but numba and parsph write their caches atomically, and the two halves take
+about the same time. Under an MPI launcher (a rank must not start processes
+that initialise MPI again) the variants run one after the other."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import tempfile
 import time
+
+from parsph.errors import RunError
 
 VARIANTS = [
     ("sod", ["initial.n_left=32", "run.t_end=0.002"]),
@@ -27,24 +39,65 @@ VARIANTS = [
 ]
 
 
-def warmup(verbose: bool = True, comm=None) -> float:
-    from parsph.parallel.domain import world
+#: the two halves of VARIANTS that compile mostly different kernels (gravity first:
+#: the grad-h Evrard variant of the hydro half then finds the walks compiled)
+PARTS = ([0, 1, 2, 3, 4, 5, 6, 10], [9, 11, 12, 7, 8])
+#: environment variables that mark a process as a rank of an MPI launcher
+LAUNCHER_MARKS = ("OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE")
+
+
+def warmup(verbose: bool = True, comm=None, jobs: int | None = None) -> float:
+    """Compile every kernel variant; returns the seconds it took. ``jobs``: processes
+    (default: 2 where the machine has two cores and no MPI launcher started this one)."""
+    if jobs is None:
+        jobs = 2 if (os.cpu_count() or 1) > 1 and not under_launcher() else 1
+    t0 = time.perf_counter()
+    if jobs > 1:
+        _run_parts_at_once()
+    else:
+        run_part(range(len(VARIANTS)), comm)
+    dt = time.perf_counter() - t0
+    if verbose:
+        how = f"in {jobs} processes" if jobs > 1 else "in one process"
+        print(f"parsph: numba kernels ready in {dt:.1f} s ({how}; a first compile takes "
+              "tens of seconds, cached runs about a second)", flush=True)
+    return dt
+
+
+def under_launcher() -> bool:
+    """Whether this process is a rank started by mpirun, srun or mpiexec."""
+    return any(name in os.environ for name in LAUNCHER_MARKS)
+
+
+def run_part(indices, comm=None) -> None:
+    """Run the variants ``indices`` (and, with the first, the multi-rank kernels)."""
+    from parsph.parallel.domain import self_comm, world
 
     world()  # MPI is initialised (on import) before numba starts its threads
     from parsph.engine import Simulation
     from parsph.scene import load_scene
 
-    t0 = time.perf_counter()
+    indices = list(indices)
     with tempfile.TemporaryDirectory() as tmp:
-        for name, sets in VARIANTS:
+        for i in indices:
+            name, sets = VARIANTS[i]
             scene = load_scene(name, sets + ["run.snapshots=false"])
-            Simulation(scene, comm=comm, out_dir=tmp, quiet=True).run()
-    _parallel_kernels()
-    dt = time.perf_counter() - t0
-    if verbose:
-        print(f"parsph: numba kernels ready in {dt:.1f} s "
-              "(a first compile takes tens of seconds; cached runs about a second)", flush=True)
-    return dt
+            Simulation(scene, comm=comm or self_comm(), out_dir=tmp, quiet=True).run()
+    if 0 in indices:
+        _parallel_kernels()
+
+
+def _run_parts_at_once() -> None:
+    """Each part of PARTS in a fresh Python process, all at once."""
+    procs = [subprocess.Popen([sys.executable, "-m", "parsph.warmup", ",".join(map(str, part))],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for part in PARTS]
+    errors = [p.communicate()[1] for p in procs]
+    for p, err in zip(procs, errors):
+        if p.returncode != 0:
+            tail = (err or "").strip().splitlines()[-1:] or ["(no message)"]
+            raise RunError(f"warm-up: a compiling process failed with exit code "
+                           f"{p.returncode}: {tail[0]}")
 
 
 def _parallel_kernels() -> None:
@@ -81,3 +134,7 @@ def _parallel_kernels() -> None:
     for criterion in (0, 1):
         export_walk(np.int64(0), t.next[0], t.next, t.leaf, hlo, hhi, M, com, size, glo, ghi,
                     reach, reach, 0.25, criterion, 0.005, 1.0, emit, opened)
+
+
+if __name__ == "__main__":  # one part of a parallel warm-up: python -m parsph.warmup 0,1,2
+    run_part(int(i) for i in sys.argv[1].split(","))
