@@ -233,7 +233,7 @@ def _dispatch(args, comm) -> int:
             print(f"{args.scene}: ok ({scene.run.name}, initial '{scene.initial_kind}')")
         return 0
     from parsph.engine import Simulation
-    from parsph.prepare import prepare
+    from parsph.prepare import prepare, run_scene
 
     if args.command == "prepare":
         prepare(scene, comm)
@@ -246,11 +246,8 @@ def _dispatch(args, comm) -> int:
         if comm.Get_rank() == 0:
             print(format_pipeline(sim))
         return 0
-    if not args.no_prepare:
-        prepare(scene, comm)
-    sim = Simulation(scene, comm=comm, out_dir=args.out, quiet=args.quiet,
-                     overwrite=args.overwrite)
-    sim.run()
+    run_scene(scene, comm, prepare_inputs=not args.no_prepare, out_dir=args.out,
+              quiet=args.quiet, overwrite=args.overwrite)
     return 0
 
 

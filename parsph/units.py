@@ -83,6 +83,22 @@ class Units:
         if not self.physical:
             raise SceneError(f"{what} needs physical units: set [units] mass and length")
 
+    def unit_registry(self):
+        """A unyt registry with ``code_length``, ``code_mass`` and ``code_time``: these
+        units in cgs for a physical scene, dimensionless (1) for a dimensionless one."""
+        from unyt import UnitRegistry, dimensions
+
+        reg = UnitRegistry()
+        # unyt keeps base values in SI: metres, kilograms, seconds
+        for name, value, dim in (("code_length", self.length_cm * 1e-2, dimensions.length),
+                                 ("code_mass", self.mass_g * 1e-3, dimensions.mass),
+                                 ("code_time", self.time_s, dimensions.time)):
+            if self.physical:
+                reg.add(name, value, dim)
+            else:
+                reg.add(name, 1.0, dimensions.dimensionless)
+        return reg
+
     def gadget_attributes(self) -> dict[str, float]:
         return {
             "UnitLength_in_cm": self.length_cm,
@@ -91,6 +107,14 @@ class Units:
             "UnitTime_in_s": self.time_s,
             "UnitEnergy_in_cgs": self.mass_g * self.velocity_cm_s**2,
         }
+
+
+def code_unit(dims: tuple[int, int, int]) -> str:
+    """The unyt expression of (length, mass, time) exponents in code units,
+    e.g. ``code_mass*code_length**-3`` ("dimensionless" for none)."""
+    parts = [f"{name}**{e}" if e != 1 else name
+             for name, e in zip(("code_length", "code_mass", "code_time"), dims) if e != 0]
+    return "*".join(parts) or "dimensionless"
 
 
 def _unit_value(key: str, value: str | float, names: dict[str, float]) -> float | None:

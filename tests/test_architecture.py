@@ -25,7 +25,7 @@ PREPARE = "parsph.prepare"
 BELOW_PREPARE = ("parsph.engine", "parsph.ics")
 #: rooms (docs/architecture.md) and the rooms they must never import
 ABOVE = ("parsph.engine", "parsph.prepare", "parsph.cli", "parsph.bench", "parsph.study",
-         "parsph.measure", "parsph.warmup")
+         "parsph.measure", "parsph.warmup", "parsph.api")
 FORBIDDEN = {
     "parsph.kernels": ABOVE + ("parsph.physics", "parsph.tree", "parsph.parallel", "parsph.ics",
                                "parsph.io", "parsph.integrate"),

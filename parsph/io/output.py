@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,13 @@ from parsph.io.snapshot import snapshot_fields, write_snapshot
 from parsph.timers import PHASES
 
 
+def check_fresh(folder: Path) -> None:
+    """A one-line error if ``folder`` already holds a run (refused without --overwrite)."""
+    if any(folder.glob("snap_*.h5")) or (folder / "diagnostics.csv").exists():
+        raise RunError(f"the output folder '{folder}' already holds a run: choose another "
+                       "--out, or pass --overwrite to replace it")
+
+
 class RunOutput:
     """The outputs of one run; ``run`` is its read-only face
     (:class:`parsph.engine.views.RunView`)."""
@@ -26,9 +34,8 @@ class RunOutput:
         self.root = run.domain.is_root
         self.quiet = quiet or not self.root
         self.dir = Path(out_dir) if out_dir is not None else Path("runs") / run.scene.run.name
-        if not overwrite and (any(self.dir.glob("snap_*.h5")) or (self.dir / "diagnostics.csv").exists()):
-            raise RunError(f"the output folder '{self.dir}' already holds a run: choose another "
-                           "--out, or pass --overwrite to replace it")
+        if not overwrite:
+            check_fresh(self.dir)
         self.snap_index = 0
         self.next_time = 0.0
         self.last_snap_step = -1
@@ -109,7 +116,8 @@ class RunOutput:
         if not self.quiet:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=rp.t_end, unit="t", delay=3.0, disable=None, file=sys.stderr,
+            self._bar = tqdm(total=rp.t_end, unit="t", delay=3.0, disable=_bar_off(),
+                             file=sys.stderr,
                              bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]")
 
     def next_stop(self, t: float) -> float:
@@ -289,3 +297,9 @@ def _json(obj) -> str:
     import json
 
     return json.dumps(obj, indent=2, sort_keys=True) + "\n"
+
+
+def _bar_off() -> bool | None:
+    """tqdm's ``disable``: PARSPH_PROGRESS=1 shows the bar anywhere (a notebook, the
+    pipe of a job started by parsph.run), 0 never; unset, only on a terminal."""
+    return {"1": False, "0": True}.get(os.environ.get("PARSPH_PROGRESS", ""))

@@ -98,4 +98,18 @@ def simulation(scene, comm=None, **kwargs):
     return Simulation(scene, comm=comm, **kwargs)
 
 
-__all__ = ["prepare", "simulation", "missing", "MAKERS"]
+def run_scene(scene, comm=None, prepare_inputs: bool = True, **kwargs):
+    """The run path of ``parsph run`` and ``parsph.run``: make the scene's missing
+    inputs (unless ``prepare_inputs`` is False: then a missing one is a one-line
+    error), build the ``Simulation`` (``kwargs``: out_dir, quiet, overwrite) and
+    run it to its end. Returns the finished Simulation."""
+    from parsph.engine import Simulation
+
+    if prepare_inputs:
+        prepare(scene, comm)
+    sim = Simulation(scene, comm=comm, **kwargs)
+    sim.run()
+    return sim
+
+
+__all__ = ["prepare", "simulation", "run_scene", "missing", "MAKERS"]

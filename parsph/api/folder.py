@@ -1,0 +1,147 @@
+"""``parsph.load`` of a run folder: its snapshots in time order, its diagnostics as
+a time series with units, the scene as run and how the run ended."""
+from __future__ import annotations
+
+import json
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from parsph.api.snapshot import Snapshot
+from parsph.errors import ParsphError
+
+#: diagnostics.csv columns -> (length, mass, time) exponents; "wall" is in seconds
+COLUMN_DIMS = {"t": (0, 0, 1), "dt": (0, 0, 1), "rho_max": (-3, 1, 0), "h_min": (1, 0, 0),
+               **{c: (2, 1, -2) for c in ("E_kin", "E_therm", "E_tot", "E_pot", "E_pot_int",
+                                          "E_tot_int")},
+               **{c: (1, 1, -1) for c in ("px", "py", "pz")},
+               **{c: (2, 1, -1) for c in ("Lx", "Ly", "Lz")}}
+
+
+class TimeSeries:
+    """The diagnostics of a run, one row per step: ``series["E_tot"]`` is a unyt
+    array in code units, ``series.columns`` names them all."""
+
+    def __init__(self, path: Path, registry) -> None:
+        self.path = path
+        try:
+            self._table = np.genfromtxt(path, delimiter=",", names=True)
+        except (OSError, ValueError) as exc:
+            raise ParsphError(f"cannot read diagnostics '{path}': {exc}") from None
+        if self._table.dtype.names is None:
+            raise ParsphError(f"'{path}' has no header row: not parsph diagnostics")
+        self._table = np.atleast_1d(self._table)
+        self._registry = registry
+        #: the column names, as in diagnostics.csv
+        self.columns: tuple[str, ...] = tuple(self._table.dtype.names)
+
+    def __getitem__(self, name: str):
+        """One column as a unyt array (``wall`` in seconds, ``step`` a count)."""
+        from unyt import unyt_array
+
+        from parsph.scene.validate import nearest
+        from parsph.units import code_unit
+
+        if name not in self.columns:
+            hint = nearest(name, self.columns).replace("valid keys:", "its columns are")
+            raise ParsphError(f"no column '{name}' in '{self.path}': {hint}")
+        unit = "s" if name == "wall" else code_unit(COLUMN_DIMS.get(name, (0, 0, 0)))
+        return unyt_array(self._table[name], unit, registry=self._registry)
+
+    def __len__(self) -> int:
+        return int(self._table.shape[0])
+
+    def __repr__(self) -> str:
+        return f"TimeSeries('{self.path}', {len(self)} rows: {', '.join(self.columns)})"
+
+
+class RunFolder:
+    """A run folder (``runs/NAME``): ``folder.snapshots`` in time order (also
+    ``folder[i]``, ``len(folder)``, iteration), ``folder.times``,
+    ``folder.diagnostics`` (a :class:`TimeSeries`), ``folder.scene`` (as run) and
+    ``folder.status`` (how the run ended)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_dir():
+            raise ParsphError(f"'{path}' is not a folder" if self.path.exists() else
+                              f"'{path}' does not exist")
+        #: the snapshot files, in time (file number) order
+        self.files: list[Path] = sorted(self.path.glob("snap_*.h5"))
+        if not self.files and not (self.path / "diagnostics.csv").is_file():
+            raise ParsphError(f"'{path}' holds no snapshots (snap_*.h5) and no "
+                              "diagnostics.csv: is it a parsph run folder?")
+
+    @cached_property
+    def snapshots(self) -> list[Snapshot]:
+        """Every snapshot of the run (fields are read when first asked for)."""
+        return [Snapshot(p) for p in self.files]
+
+    def __getitem__(self, i: int) -> Snapshot:
+        return self.snapshots[i]
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def __iter__(self):
+        return iter(self.snapshots)
+
+    @property
+    def times(self):
+        """The snapshots' times (a unyt array in code_time)."""
+        from unyt import unyt_array
+
+        return unyt_array([s.time.v for s in self.snapshots], "code_time",
+                          registry=self.registry)
+
+    @cached_property
+    def registry(self):
+        """The unyt registry of the run's code units."""
+        if self.snapshots:
+            return self.snapshots[0].registry
+        from parsph.units import Units
+
+        return Units.from_scene(self.scene.validate().units).unit_registry()
+
+    @cached_property
+    def diagnostics(self) -> TimeSeries:
+        """diagnostics.csv: energies, momenta, rho_max, h_min and wall time per step."""
+        path = self.path / "diagnostics.csv"
+        if not path.is_file():
+            raise ParsphError(f"no diagnostics.csv in '{self.path}'")
+        return TimeSeries(path, self.registry)
+
+    @cached_property
+    def scene(self):
+        """The scene as run (scene.json, or the first snapshot's) as a :class:`parsph.Scene`."""
+        from parsph.api.scene import Scene
+
+        path = self.path / "scene.json"
+        if path.is_file():
+            try:
+                return Scene.from_dict(json.loads(path.read_text()))
+            except json.JSONDecodeError as exc:
+                raise ParsphError(f"'{path}' is not valid JSON ({exc})") from None
+        if not self.files:
+            raise ParsphError(f"no scene.json and no snapshot in '{self.path}'")
+        return self.snapshots[0].scene
+
+    @property
+    def status(self) -> dict | None:
+        """run_status.json (why the run stopped, t, step, checkpoint), or None."""
+        path = self.path / "run_status.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def __repr__(self) -> str:
+        return f"RunFolder('{self.path}', {len(self)} snapshots)"
+
+
+def load(path: str | Path) -> Snapshot | RunFolder:
+    """A snapshot file as a :class:`Snapshot`, a run folder as a :class:`RunFolder`."""
+    p = Path(path)
+    if p.is_dir():
+        return RunFolder(p)
+    if not p.exists():
+        raise ParsphError(f"'{path}' does not exist")
+    return Snapshot(p)
