@@ -1,4 +1,5 @@
-"""The ``parsph`` command: run | prepare | check | info | scenes | bench | study | warmup."""
+"""The ``parsph`` command: run | prepare | check | info | scenes | bench | study | warmup |
+plot | movie | reference."""
 from __future__ import annotations
 
 import argparse
@@ -89,23 +90,9 @@ def _parser() -> argparse.ArgumentParser:
     mode.add_argument("--full", action="store_true", help="the sizes of the validation tests")
     p.add_argument("--out", default="study", help="output folder (default study/)")
     sub.add_parser("warmup", help="compile and cache the numba kernels")
-    p = sub.add_parser("plot", help="figures from snapshots and run folders (PNG)")
-    p.add_argument("what", choices=["energies", "column", "slice", "temperature", "molecular",
-                                    "profile"],
-                   help="energies: energy history of a run folder; column: column density, "
-                        "slice: density slice, temperature and molecular: the gas's "
-                        "temperature and fraction of hydrogen in H2, mass-weighted along the "
-                        "line of sight (eos.kind = 'h2_he'), profile: profiles against the "
-                        "exact solution (of a snapshot)")
-    p.add_argument("source", nargs="+", help="a run folder (energies) or a snapshot file; "
-                   "the images take several snapshots: one panel each, shared extent "
-                   "and colour scale")
-    p.add_argument("--out", default=None, help="PNG file (default beside the source)")
-    p.add_argument("--extent", type=float, nargs=4, default=None,
-                   metavar=("X0", "X1", "Y0", "Y1"), help="image window (the images)")
-    p.add_argument("--axis", default="z", choices=["x", "y", "z"], help="line of sight")
-    p.add_argument("--at", type=float, default=0.0, help="slice position along the axis")
-    p.add_argument("--npix", type=int, default=400, help="pixels across the image")
+    from parsph.cli_pictures import add_parsers
+
+    add_parsers(sub)
     p = sub.add_parser("reference", help="print the scene reference (Markdown) from the code")
     p.add_argument("--out", default=None, help="write it to this file instead")
     return ap
@@ -141,29 +128,11 @@ def _dispatch(args, comm) -> int:
             for name, path in sorted(catalogue().items()):
                 print(f"{name:<20} {scene_description(path)}")
         return 0
-    if args.command == "plot":
-        from pathlib import Path
-
-        from parsph.analysis import plots
+    if args.command in ("plot", "movie"):
+        from parsph.cli_pictures import pictures
 
         if comm.Get_rank() == 0:
-            srcs = [Path(x) for x in args.source]
-            src = srcs[0]
-            if len(srcs) > 1 and args.what in ("energies", "profile"):
-                raise ParsphError(f"'parsph plot {args.what}' takes one source, not {len(srcs)}")
-            if len(srcs) > 1:
-                out = plots.plot_panels(srcs, args.out or src.with_name(f"panels_{args.what}.png"),
-                                        args.what, "xyz".index(args.axis), args.at, args.npix,
-                                        args.extent)
-            elif args.what == "energies":
-                out = plots.plot_energies(src, args.out or src / "energies.png")
-            elif args.what == "profile":
-                out = plots.plot_profile(src, args.out or src.with_name(f"{src.stem}_profile.png"))
-            else:
-                out = plots.plot_image(src, args.out or src.with_name(f"{src.stem}_{args.what}.png"),
-                                       args.what, "xyz".index(args.axis), args.at, args.npix,
-                                       args.extent)
-            print(f"wrote {out}")
+            pictures(args)
         return 0
     if args.command == "reference":
         from parsph.docgen import scene_reference

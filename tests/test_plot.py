@@ -58,15 +58,24 @@ def test_plot_commands(tmp_path):
     assert p.returncode != 0 and "takes one source" in p.stderr
 
 
-def test_panels_share_window_and_scale():
-    from parsph.analysis.plots import _image
+def test_panels_share_window_and_scale(tmp_path):
+    """A GADGET-layout file from elsewhere (no scene, no units) images in code units."""
+    import h5py
+
+    from parsph.analysis import images
+    from parsph.api.snapshot import Snapshot
 
     g = (np.arange(12) + 0.5) / 12 - 0.5
     pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    d = {"Coordinates": pos, "Masses": np.full(pos.shape[0], 1 / pos.shape[0]),
-         "SmoothingLength": np.full(pos.shape[0], 1.3 / 12), "dim": 3}
-    img, ext, kind, _ = _image(d, "column", 2, 0.0, 64, (-0.3, 0.3, -0.3, 0.3))
-    assert kind == "column" and ext[0] == -0.3 and img.shape == (64, 64)
+    with h5py.File(tmp_path / "ics.h5", "w") as f:
+        f.create_group("Header").attrs["Time"] = 0.0
+        f["PartType0/Coordinates"] = pos
+        f["PartType0/Masses"] = np.full(pos.shape[0], 1 / pos.shape[0])
+        f["PartType0/SmoothingLength"] = np.full(pos.shape[0], 1.3 / 12)
+    snap = Snapshot(tmp_path / "ics.h5")
+    pic = images.picture(snap, "column", 2, 0.0, 64, (-0.3, 0.3, -0.3, 0.3))
+    assert pic.extent[0] == -0.3 and pic.img.shape == (64, 64)
+    assert pic.label == "log10 column density [code mass code length$^{-2}$]"
 
 
 def test_render_weighted_mean():

@@ -5,179 +5,80 @@ from pathlib import Path
 
 import numpy as np
 
-
-def read_diagnostics(run_dir: str | Path) -> np.ndarray:
-    from parsph.errors import ParsphError
-
-    path = Path(run_dir) / "diagnostics.csv"
-    if not path.is_file():
-        raise ParsphError(f"no diagnostics.csv in '{run_dir}': is it a parsph run folder?")
-    return np.genfromtxt(path, delimiter=",", names=True)
+from parsph.analysis import images
+from parsph.api.snapshot import Snapshot
 
 
 def plot_energies(run_dir: str | Path, out: str | Path, title: str | None = None) -> Path:
-    """Kinetic, thermal, potential and total energy against time; the total
-    with the time-integrated Omega too when the run has gravity."""
-    import matplotlib
+    """Kinetic, thermal, potential and total energy against time (in yr and erg
+    for a scene in physical units); the total with the time-integrated Omega
+    too when the run has gravity."""
+    from parsph.api.folder import RunFolder
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    folder = RunFolder(run_dir)
+    series = folder.diagnostics
+    physical = folder.units.physical
+    t_unit, e_unit = ("yr", "erg") if physical else ("code time", "code units")
 
-    d = read_diagnostics(run_dir)
+    def col(name: str) -> np.ndarray:
+        q = series[name]
+        return (q.to("yr" if name == "t" else "erg") if physical else q).v
+
+    plt = images.figure()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    ax.plot(d["t"], d["E_kin"], label="kinetic")
-    ax.plot(d["t"], d["E_therm"], label="thermal")
-    if "E_pot" in d.dtype.names:
-        ax.plot(d["t"], d["E_pot"], label="potential $\\Omega$")
-        ax.plot(d["t"], d["E_tot_int"], ":", color="k", label="total with integrated $\\Omega$")
-    ax.plot(d["t"], d["E_tot"], "k-", label="total")
-    drift = np.max(np.abs(d["E_tot"] - d["E_tot"][0])) / max(abs(d["E_tot"][0]), 1e-300)
-    ax.set_xlabel("t")
-    ax.set_ylabel("energy")
+    t = col("t")
+    ax.plot(t, col("E_kin"), label="kinetic")
+    ax.plot(t, col("E_therm"), label="thermal")
+    if "E_pot" in series.columns:
+        ax.plot(t, col("E_pot"), label="potential $\\Omega$")
+        ax.plot(t, col("E_tot_int"), ":", color="k", label="total with integrated $\\Omega$")
+    e_tot = col("E_tot")
+    ax.plot(t, e_tot, "k-", label="total")
+    drift = np.max(np.abs(e_tot - e_tot[0])) / max(abs(e_tot[0]), 1e-300)
+    ax.set_xlabel(f"t [{t_unit}]")
+    ax.set_ylabel(f"energy [{e_unit}]")
     ax.set_title(title or f"{Path(run_dir).name}: max |dE/E| = {drift:.2e}")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, plt, out)
 
 
-def _snapshot(path: str | Path):
-    import json
-
-    import h5py
-
-    from parsph.errors import ParsphError
-
-    try:
-        with h5py.File(path, "r") as f:
-            g = f["PartType0"]
-            d = {k: g[k][...] for k in g}
-            d["Time"] = float(f["Header"].attrs["Time"])
-            d["dim"] = int(f["Header"].attrs.get("Dimension", 3))
-            d["scene"] = json.loads(f["Parameters"].attrs["scene_json"])
-    except (OSError, KeyError) as exc:
-        raise ParsphError(f"'{path}' is not a readable parsph snapshot ({exc})") from None
+def _arrays(path: str | Path) -> dict:
+    """Every field of a snapshot in code units, with its time, dimension and scene."""
+    snap = Snapshot(path)
+    d = {k: snap[k].v for k in snap.fields}
+    d.update(Time=float(snap.time.v), dim=snap.dim, scene=snap.source or {})
     return d
 
 
-def _figure():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-#: the kinds of image: what render draws, and the gas quantity it averages (None: density)
-IMAGE_KINDS = {"column": ("column", None), "slice": ("slice", None),
-               "temperature": ("column", "temperature"), "molecular": ("column", "molecular")}
-
-
-def _image(d: dict, kind: str, axis: int, at: float, npix: int, extent):
-    from parsph.analysis.render import render
-    from parsph.errors import ParsphError
-
-    if "SmoothingLength" not in d:
-        raise ParsphError("the snapshot has no SmoothingLength: nothing to interpolate with")
-    if d["dim"] == 1:
-        raise ParsphError("a 1D snapshot has no image; use 'parsph plot profile'")
-    mode, quantity = IMAGE_KINDS[kind]
-    values = None
-    if quantity is not None:
-        from parsph.analysis.gas import gas_state
-
-        if "InternalEnergy" not in d or "Density" not in d:
-            raise ParsphError(f"'parsph plot {kind}' needs Density and InternalEnergy in the "
-                              "snapshot")
-        values = gas_state(d["Density"], d["InternalEnergy"], d["scene"],
-                           d.get("ParticleIDs"))[quantity]
-    if d["dim"] == 2:
-        mode, axis = "map2d", 2
-    img, ext = render(d["Coordinates"], d["Masses"], d["SmoothingLength"], mode, axis, at, npix,
-                      extent=None if extent is None else tuple(extent), values=values)
-    return img, ext, kind if quantity is not None or d["dim"] == 3 else "map2d", axis
-
-
-def _image_labels(ax, kind: str, axis: int, at: float) -> str:
-    names = "xyz"
-    a, b = [names[k] for k in range(3) if k != axis]
-    ax.set_xlabel(a)
-    ax.set_ylabel(b)
-    return {"column": "log10 column density", "slice": f"log10 density at {names[axis]} = {at:g}",
-            "map2d": "log10 density",
-            "temperature": "log10 T [K] (mass-weighted)",
-            "molecular": "log10 fraction of H in H$_2$ (mass-weighted)"}[kind]
-
-
-#: the molecular fraction's colour scale: 1e-4 .. 1 (less shows as 1e-4; no gas stays grey)
-MOLECULAR_DECADES_SHOWN = -4.0
-
-
-def _colour_scale(kind: str, images: list[np.ndarray]) -> tuple[list[np.ndarray], float, float,
-                                                                 str]:
-    """The images as drawn (log10), their shared limits and colour map. Density
-    scales span at most six decades: isolated particles (huge h, tiny column)
-    would stretch them."""
-    if kind == "molecular":  # four decades: a rim of molecular gas shows against none
-        floor = 10.0 ** MOLECULAR_DECADES_SHOWN
-        return [np.log10(np.clip(img, floor, None)) for img in images], \
-            MOLECULAR_DECADES_SHOWN, 0.0, "viridis"
-    if kind == "temperature":
-        shown = [np.log10(img) for img in images]
-        values = np.concatenate([x[np.isfinite(x)] for x in shown] or [np.zeros(1)])
-        values = values if values.size else np.zeros(1)
-        return shown, float(values.min()), float(values.max()), "magma"
-    values = np.concatenate([img[img > 0] for img in images] or [np.ones(1)])
-    values = values if values.size else np.ones(1)
-    vmax = float(values.max())
-    vmin = max(float(np.percentile(values, 1)), vmax * 1e-6)
-    return [np.log10(np.clip(img, vmin, None)) for img in images], np.log10(vmin), \
-        np.log10(vmax), "inferno"
-
-
-def _draw(ax, shown: np.ndarray, ext, vmin: float, vmax: float, cmap: str):
-    import matplotlib
-
-    colours = matplotlib.colormaps[cmap].with_extremes(bad="0.2")  # no gas: dark grey
-    return ax.imshow(shown, origin="lower", extent=ext, cmap=colours, vmin=vmin, vmax=vmax)
-
-
 def plot_image(snap: str | Path, out: str | Path, kind: str = "column", axis: int = 2,
-               at: float = 0.0, npix: int = 400, extent=None) -> Path:
+               at: float = 0.0, npix: int = 400, extent=None, clim=None) -> Path:
     """One image of a snapshot: column density, a density slice (log colour
-    scale), or the gas's mass-weighted temperature or molecular fraction."""
-    return plot_panels([snap], out, kind, axis, at, npix, extent)
+    scale), the gas's mass-weighted temperature or molecular fraction, or any
+    field's mass-weighted mean along the line of sight."""
+    return plot_panels([snap], out, kind, axis, at, npix, extent, clim)
 
 
 def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at: float = 0.0,
-                npix: int = 300, extent=None) -> Path:
+                npix: int = 300, extent=None, clim=None) -> Path:
     """One image (kinds as plot_image) per snapshot, side by side, on one
     window (``extent``, or the union of the snapshots' extents) and one colour
-    scale, so that the panels compare."""
-    data = [_snapshot(s) for s in snaps]
-    if extent is None:
-        from parsph.analysis.render import default_extent
-
-        look = 2 if data[0]["dim"] == 2 else axis
-        boxes = np.array([default_extent(d["Coordinates"], look) for d in data])
-        extent = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
-    images = [_image(d, kind, axis, at, npix, extent) for d in data]
-    shown, vmin, vmax, cmap = _colour_scale(images[0][2], [im[0] for im in images])
-    plt = _figure()
-    k = len(images)
+    scale (``clim``, or the range of all panels), so that the panels compare."""
+    data = [Snapshot(s) for s in snaps]
+    extent = images.window(data, axis, extent)
+    pics = [images.picture(d, kind, axis, at, npix, extent) for d in data]
+    shown, vmin, vmax, cmap = images.colour_scale(pics, clim)
+    plt = images.figure()
+    k = len(pics)
     fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.6, 3.6), squeeze=False)
-    for ax, d, img, (_, ext, kd, ax_k) in zip(axes[0], data, shown, images):
-        im = _draw(ax, img, ext, vmin, vmax, cmap)
-        label = _image_labels(ax, kd, ax_k, at)
-        ax.set_title(f"t = {d['Time']:.4g}")
-    fig.colorbar(im, ax=list(axes[0]), label=label, shrink=0.9)
-    name = data[0]["scene"].get("run", {}).get("name", "")
+    for ax, d, img, pic in zip(axes[0], data, shown, pics):
+        im = images.draw(ax, img, pic.extent, vmin, vmax, cmap)
+        images.label_axes(ax, d, pic.axis)
+        ax.set_title(images.time_label(d))
+    fig.colorbar(im, ax=list(axes[0]), label=pics[0].label, shrink=0.9)
+    name = (data[0].source or {}).get("run", {}).get("name", "")
     if k == 1:
-        axes[0][0].set_title(f"{name}  t = {data[0]['Time']:.4g}")
+        axes[0][0].set_title(f"{name}  {images.time_label(data[0])}")
     else:
         fig.suptitle(name)
     return _save(fig, plt, out)
@@ -187,11 +88,11 @@ def plot_profile(snap: str | Path, out: str | Path) -> Path:
     """Particle profiles against the scene's exact solution where it has one
     (shock tube: Riemann; Sedov: similarity solution; polytrope: Lane-Emden;
     Evrard: the initial 1/r profile for reference)."""
-    d = _snapshot(snap)
+    d = _arrays(snap)
     scene, t = d["scene"], d["Time"]
     kind = scene.get("initial", {}).get("kind", "")
     x = d["Coordinates"]
-    plt = _figure()
+    plt = images.figure()
     if kind == "shock_tube":
         fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
         _tube(axes, d, scene, t)
@@ -273,7 +174,7 @@ def plot_h2_he_eos(out_dir: str | Path, X: float = 0.7, Y: float = 0.28,
     from parsph.physics import h2_he
     from parsph.units import EV, K_B, M_H
 
-    plt = _figure()
+    plt = images.figure()
     out_dir = Path(out_dir)
     tab = h2_he.h2_he_table(X, Y, T_diss)
     T = np.logspace(0.0, np.log10(T_diss), 400)

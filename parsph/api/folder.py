@@ -96,13 +96,18 @@ class RunFolder:
                           registry=self.registry)
 
     @cached_property
-    def registry(self):
-        """The unyt registry of the run's code units."""
-        if self.snapshots:
-            return self.snapshots[0].registry
+    def units(self):
+        """The run's code units (:class:`parsph.units.Units`)."""
+        if self.files:
+            return self.snapshots[0].units
         from parsph.units import Units
 
-        return Units.from_scene(self.scene.validate().units).unit_registry()
+        return Units.from_scene(self.scene.validate().units)
+
+    @cached_property
+    def registry(self):
+        """The unyt registry of the run's code units."""
+        return self.snapshots[0].registry if self.files else self.units.unit_registry()
 
     @cached_property
     def diagnostics(self) -> TimeSeries:
