@@ -32,6 +32,11 @@ MASS_UNITS: dict[str, float] = {"g": 1.0, "kg": 1e3, "mearth": MEARTH, "mjup": M
 LENGTH_UNITS: dict[str, float] = {"cm": 1.0, "m": 1e2, "km": 1e5, "rsun": RSUN, "au": AU,
                                   "pc": PC}
 DIMENSIONLESS = "none"
+#: unyt's symbols of the named units, with parsph's values in cgs
+NAMED_IN_CGS = {"AU": AU, "pc": PC, "Rsun": RSUN, "Msun": MSUN, "Mjup": MJUP,
+                "Mearth": MEARTH, "yr": YEAR}
+_SI_PER_CGS = {**dict.fromkeys(("AU", "pc", "Rsun"), 1e-2),
+               **dict.fromkeys(("Msun", "Mjup", "Mearth"), 1e-3), "yr": 1.0}
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,10 @@ class Units:
                 reg.add(name, value, dim)
             else:
                 reg.add(name, 1.0, dimensions.dimensionless)
+        # unyt's own au, Msun, ... differ from parsph's (IAU nominal) by up to 3e-6:
+        # in this registry the names mean what they mean in a scene's [units]
+        for symbol, cgs in NAMED_IN_CGS.items():
+            reg.modify(symbol, cgs * _SI_PER_CGS[symbol])
         return reg
 
     def gadget_attributes(self) -> dict[str, float]:
