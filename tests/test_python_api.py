@@ -53,6 +53,10 @@ def test_scene_keys_as_set(tmp_path):
         parsph.Scene("nho")
     with pytest.raises(parsph.SceneError, match="does not exist"):
         parsph.Scene(tmp_path / "missing.toml")
+    with pytest.raises(parsph.SceneError, match="changes are a mapping"):
+        parsph.Scene("sod", "viscosity.alpha=1")
+    with pytest.raises(parsph.SceneError, match=r"\[run\] must be a table"):
+        parsph.Scene.from_dict({"run": 1})
 
 
 def test_worked_example(tmp_path, monkeypatch):
@@ -144,6 +148,8 @@ def test_load_dimensionless_and_bad_paths(tmp_path):
     assert folder.scene["initial.n_left"] == 32 and folder.status["stopped"] == "end"
     with pytest.raises(parsph.ParsphError, match="did you mean 'Density'"):
         snap["Densty"]
+    with pytest.raises(parsph.ParsphError, match="named by a string"):
+        snap[0]
     with pytest.raises(parsph.ParsphError, match="did you mean 'E_tot'"):
         folder.diagnostics["Etot"]
     (tmp_path / "notes.txt").write_text("not a snapshot")
@@ -173,6 +179,14 @@ def test_run_on_two_ranks_same_bits(tmp_path, capfd):
         assert np.array_equal(one[-1][ds].v, two[-1][ds].v), ds
 
 
+def test_progress_bar_switch(monkeypatch):
+    from parsph.io.output import _bar_off
+
+    for value, off in (("1", False), ("0", True), ("", None)):
+        monkeypatch.setenv("PARSPH_PROGRESS", value)
+        assert _bar_off() is off
+
+
 def _cli(argv, capsys) -> tuple[int, str]:
     from parsph.cli import main
 
@@ -200,7 +214,11 @@ def test_movie_of_capture(capture, capsys, tmp_path):
     for argv, message in ((["movie", str(tmp_path / "empty")], "is it a parsph run folder"),
                           (["movie", str(tmp_path / "nosnaps")], "nothing to animate"),
                           (["movie", str(run_dir), "--field", "Densty"], "did you mean"),
-                          (["movie", str(run_dir), "--out", "m.avi"], "a movie is .gif or .mp4")):
+                          (["movie", str(run_dir), "--out", "m.avi"], "a movie is .gif or .mp4"),
+                          (["movie", str(run_dir), "--fps", "0"], "--fps 0"),
+                          (["movie", str(run_dir), "--extent", "1", "0", "1", "0"], "X0 < X1"),
+                          (["movie", str(run_dir / "snap_0000.h5")], "not a run folder"),
+                          (["plot", "column", str(run_dir)], "a folder: load() reads it")):
         code, err = _cli(argv, capsys)
         assert code == 1 and err.count("\n") == 1 and message in err, err
     from matplotlib import animation

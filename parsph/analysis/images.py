@@ -71,6 +71,10 @@ def time_label(snap: Snapshot) -> str:
 def window(snaps: list[Snapshot], axis: int, extent=None) -> tuple[float, ...]:
     """``extent``, or the union of the snapshots' default windows."""
     if extent is not None:
+        x0, x1, y0, y1 = extent
+        if not (x0 < x1 and y0 < y1):
+            raise ParsphError(f"--extent {x0:g} {x1:g} {y0:g} {y1:g}: expected X0 < X1 and "
+                              "Y0 < Y1")
         return tuple(extent)
     from parsph.analysis.render import default_extent
 
@@ -162,6 +166,8 @@ def colour_scale(pictures: list[Picture], clim=None) -> tuple[list[np.ndarray], 
         lo, hi = float(values.min()), float(values.max())
     if clim is not None:
         lo, hi = clim
+        if not lo < hi:
+            raise ParsphError(f"--clim {lo:g} {hi:g}: expected LO < HI")
     return shown, float(lo), float(hi), CMAPS[scale]
 
 

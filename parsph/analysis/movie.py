@@ -37,6 +37,8 @@ def make_movie(run_dir: str | Path, out: str | Path | None = None, kind: str = "
 
     from parsph.api.folder import RunFolder
 
+    if not fps > 0:
+        raise ParsphError(f"--fps {fps:g}: expected a positive number of frames per second")
     folder = RunFolder(run_dir)
     if not len(folder):
         raise ParsphError(f"no snapshots (snap_*.h5) in '{run_dir}': nothing to animate")

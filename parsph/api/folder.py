@@ -43,7 +43,8 @@ class TimeSeries:
         from parsph.scene.validate import nearest
         from parsph.units import code_unit
 
-        if name not in self.columns:
+        if not isinstance(name, str) or name not in self.columns:
+            name = str(name)
             hint = nearest(name, self.columns).replace("valid keys:", "its columns are")
             raise ParsphError(f"no column '{name}' in '{self.path}': {hint}")
         unit = "s" if name == "wall" else code_unit(COLUMN_DIMS.get(name, (0, 0, 0)))
@@ -65,8 +66,8 @@ class RunFolder:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if not self.path.is_dir():
-            raise ParsphError(f"'{path}' is not a folder" if self.path.exists() else
-                              f"'{path}' does not exist")
+            raise ParsphError(f"'{path}' is a file, not a run folder" if self.path.exists()
+                              else f"'{path}' does not exist")
         #: the snapshot files, in time (file number) order
         self.files: list[Path] = sorted(self.path.glob("snap_*.h5"))
         if not self.files and not (self.path / "diagnostics.csv").is_file():

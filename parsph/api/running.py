@@ -27,7 +27,8 @@ def run(scene: Scene | str | Path, ranks: int = 1, out: str | Path | None = None
     """Run ``scene`` (a :class:`Scene`, a catalogue name or a TOML file) to its end.
 
     ``ranks`` = 1 runs in this process; more start ``mpirun -n ranks`` (the same
-    bits either way). ``out`` is the run folder (default ``runs/<run.name>``);
+    bits either way); a script that itself runs under ``mpirun`` runs on its
+    own ranks. ``out`` is the run folder (default ``runs/<run.name>``);
     an earlier run there is an error unless ``overwrite``. ``prepare`` False
     fails on a missing glass or relaxed star instead of making it. ``progress``
     forces the progress bar on or off (default: on a terminal). Errors are the
@@ -41,17 +42,31 @@ def run(scene: Scene | str | Path, ranks: int = 1, out: str | Path | None = None
 
         check_fresh(out)
     with _progress(progress):
-        if ranks == 1:
-            from parsph.parallel.domain import self_comm
+        comm = _own_job(ranks)
+        if comm is not None:
             from parsph.prepare import run_scene
 
-            run_scene(scene.validate(), self_comm(), prepare_inputs=prepare, out_dir=out,
+            run_scene(scene.validate(), comm, prepare_inputs=prepare, out_dir=out,
                       quiet=quiet, overwrite=overwrite)
         else:
             flags = ["--quiet"] * quiet + ["--overwrite"] * overwrite + \
                 ["--no-prepare"] * (not prepare)
             _job(scene, ranks, out, flags)
     return RunFolder(out)
+
+
+def _own_job(ranks: int):
+    """The communicator to run on in this process: one rank alone, or all the ranks
+    of a script that itself runs under mpirun; None: start a job of ``ranks``."""
+    from parsph.parallel.domain import self_comm, world
+
+    size = world().Get_size()
+    if size == 1:
+        return self_comm() if ranks == 1 else None
+    if ranks not in (1, size):
+        raise ParsphError(f"ranks = {ranks}, but this script already runs on {size} MPI "
+                          f"ranks: parsph.run runs on those (ranks = 1 or {size})")
+    return world()
 
 
 @contextmanager

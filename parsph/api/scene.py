@@ -72,8 +72,10 @@ class Scene:
         pair, such as ``units.mass`` and ``units.length``)."""
         from parsph.scene.overrides import set_key
 
+        if not isinstance(sets, Mapping):
+            raise SceneError(f"changes are a mapping {{'table.key': value}}, not {sets!r}")
         doc = copy.deepcopy(self._doc)
-        for key, value in dict(sets).items():
+        for key, value in sets.items():
             where = f"{key} = {value!r}"
             if not isinstance(key, str):
                 raise SceneError(f"{where}: a key is a string 'table.key'")

@@ -34,7 +34,8 @@ class Snapshot:
         self.path = Path(path)
         if not self.path.is_file():
             raise not_a_snapshot(path, "no such file" if not self.path.exists() else
-                                 "not a file")
+                                 "a folder: load() reads it as a run folder, 'parsph movie' "
+                                 "animates it")
         if not h5py.is_hdf5(self.path):
             raise not_a_snapshot(path, "not an HDF5 file")
         try:
@@ -107,6 +108,8 @@ class Snapshot:
         """The dataset of a field name or alias; a one-line error naming the fields."""
         from parsph.scene.validate import nearest
 
+        if not isinstance(name, str):
+            raise ParsphError(f"a field is named by a string (e.g. 'Density'), not {name!r}")
         ds = name if name in self.fields else ALIASES.get(name)
         if ds in self.fields:
             return ds
