@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from parsph.errors import SceneError
+
+if TYPE_CHECKING:
+    from unyt import UnitRegistry
 
 # cgs constants: CODATA 2018 (G, k_B and eV exact or recommended), IAU 2012/2015
 # nominal values (au exact, R_sun nominal, GM_sun nominal), Julian year.
@@ -88,7 +92,7 @@ class Units:
         if not self.physical:
             raise SceneError(f"{what} needs physical units: set [units] mass and length")
 
-    def unit_registry(self):
+    def unit_registry(self) -> "UnitRegistry":
         """A unyt registry with ``code_length``, ``code_mass`` and ``code_time``: these
         units in cgs for a physical scene, dimensionless (1) for a dimensionless one."""
         from unyt import UnitRegistry, dimensions

@@ -4,7 +4,8 @@ shock radius against the similarity solution and the energy error of each run
 
     .venv/bin/python docs/examples/sedov_alpha_scan.py [OUT]    # OUT: runs/examples/sedov
 
-PARSPH_EXAMPLE_SIZE=tiny runs 12^3 particles to t = 0.01 (seconds).
+At full size each run is the catalogue scene on 2 ranks (36 s on 2 cores);
+PARSPH_EXAMPLE_SIZE=tiny runs 12^3 particles to t = 0.01 on one (seconds).
 """
 import os
 import sys
@@ -29,7 +30,8 @@ def main(out: Path) -> list[tuple[float, float, float]]:
     for alpha in ALPHAS:
         scene = parsph.Scene("sedov", {**SIZE, "viscosity.alpha": alpha,
                                        "run.output_every": 0.0})
-        folder = parsph.run(scene, out=out / f"alpha{alpha:g}", overwrite=True, quiet=True)
+        folder = parsph.run(scene, ranks=1 if TINY else 2, out=out / f"alpha{alpha:g}",
+                            overwrite=True, quiet=True)
         snap = folder[-1]
         radius = sedov_radius_error(snap["Coordinates"].v, snap["Velocities"].v,
                                     snap["Masses"].v, snap.time.v, scene["initial.energy"],

@@ -62,9 +62,10 @@ def length_label(snap: Snapshot) -> str:
 
 
 def time_label(snap: Snapshot) -> str:
-    """``t = ...`` in years for a physical scene, in code time otherwise."""
+    """``t = ...`` in code time (as t_end and output_every), with years beside it for
+    a physical scene."""
     if snap.units.physical:
-        return f"t = {snap.time.to('yr').v:.4g} yr"
+        return f"t = {snap.time.v:.4g} ({snap.time.to('yr').v:.3g} yr)"
     return f"t = {snap.time.v:.4g}"
 
 

@@ -5,11 +5,18 @@ from __future__ import annotations
 import json
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
 from parsph.api.snapshot import Snapshot
 from parsph.errors import ParsphError
+
+if TYPE_CHECKING:
+    from unyt import UnitRegistry, unyt_array
+
+    from parsph.api.scene import Scene
+    from parsph.units import Units
 
 #: diagnostics.csv columns -> (length, mass, time) exponents; "wall" is in seconds
 COLUMN_DIMS = {"t": (0, 0, 1), "dt": (0, 0, 1), "rho_max": (-3, 1, 0), "h_min": (1, 0, 0),
@@ -23,7 +30,7 @@ class TimeSeries:
     """The diagnostics of a run, one row per step: ``series["E_tot"]`` is a unyt
     array in code units, ``series.columns`` names them all."""
 
-    def __init__(self, path: Path, registry) -> None:
+    def __init__(self, path: Path, registry: "UnitRegistry") -> None:
         self.path = path
         try:
             self._table = np.genfromtxt(path, delimiter=",", names=True)
@@ -36,7 +43,7 @@ class TimeSeries:
         #: the column names, as in diagnostics.csv
         self.columns: tuple[str, ...] = tuple(self._table.dtype.names)
 
-    def __getitem__(self, name: str):
+    def __getitem__(self, name: str) -> "unyt_array":
         """One column as a unyt array (``wall`` in seconds, ``step`` a count)."""
         from unyt import unyt_array
 
@@ -85,11 +92,11 @@ class RunFolder:
     def __len__(self) -> int:
         return len(self.files)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Snapshot]:
         return iter(self.snapshots)
 
     @property
-    def times(self):
+    def times(self) -> "unyt_array":
         """The snapshots' times (a unyt array in code_time)."""
         from unyt import unyt_array
 
@@ -97,7 +104,7 @@ class RunFolder:
                           registry=self.registry)
 
     @cached_property
-    def units(self):
+    def units(self) -> "Units":
         """The run's code units (:class:`parsph.units.Units`)."""
         if self.files:
             return self.snapshots[0].units
@@ -106,7 +113,7 @@ class RunFolder:
         return Units.from_scene(self.scene.validate().units)
 
     @cached_property
-    def registry(self):
+    def registry(self) -> "UnitRegistry":
         """The unyt registry of the run's code units."""
         return self.snapshots[0].registry if self.files else self.units.unit_registry()
 
@@ -119,7 +126,7 @@ class RunFolder:
         return TimeSeries(path, self.registry)
 
     @cached_property
-    def scene(self):
+    def scene(self) -> "Scene":
         """The scene as run (scene.json, or the first snapshot's) as a :class:`parsph.Scene`."""
         from parsph.api.scene import Scene
 

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from parsph.errors import SceneError
+
+if TYPE_CHECKING:
+    from parsph.scene.model import Scene as FrozenScene
 
 
 def _plain(where: str, value: Any) -> Any:
@@ -108,7 +112,7 @@ class Scene:
         if params is None:
             raise SceneError(f"[{table}] is off in scene '{self.name}'")
         if not hasattr(params, name):
-            fields = [f for f in vars(type(params)).get("__dataclass_fields__", {})]
+            fields = [f.name for f in dataclasses.fields(params)]
             raise SceneError(f"unknown key '{name}' in [{table}]: {nearest(name, fields)}")
         return getattr(params, name)
 
@@ -117,7 +121,7 @@ class Scene:
         """``run.name``: the default output folder is ``runs/<name>``."""
         return self._model.run.name
 
-    def validate(self):
+    def validate(self) -> "FrozenScene":
         """The validated, frozen scene the engine runs (:class:`parsph.scene.Scene`)."""
         return self._model
 

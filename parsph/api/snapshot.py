@@ -5,11 +5,17 @@ from __future__ import annotations
 import json
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from parsph.errors import ParsphError
 from parsph.particles import FIELDS
+
+if TYPE_CHECKING:
+    from unyt import UnitRegistry, unyt_array, unyt_quantity
+
+    from parsph.api.scene import Scene
 
 #: snapshot dataset -> (length, mass, time) exponents of its unit
 DATASET_DIMS = {spec.dataset: spec.dims for spec in FIELDS.values() if spec.dataset}
@@ -83,19 +89,19 @@ class Snapshot:
             build_params("units", UnitsParams, table)).physical
 
     @cached_property
-    def registry(self):
+    def registry(self) -> "UnitRegistry":
         """The unyt registry of this snapshot's code units."""
         return self.units.unit_registry()
 
     @property
-    def time(self):
+    def time(self) -> "unyt_quantity":
         """The snapshot's time (a unyt quantity in code_time)."""
         from unyt import unyt_quantity
 
         return unyt_quantity(self._time, "code_time", registry=self.registry)
 
     @cached_property
-    def scene(self):
+    def scene(self) -> "Scene":
         """The scene the snapshot came from (:class:`parsph.Scene`), overrides included."""
         from parsph.api.scene import Scene
 
@@ -117,7 +123,7 @@ class Snapshot:
         hint = nearest(name, known).replace("valid keys:", "its fields are")
         raise ParsphError(f"no field '{name}' in '{self.path}': {hint}")
 
-    def __getitem__(self, name: str):
+    def __getitem__(self, name: str) -> "unyt_array":
         """A field as a unyt array in code units (``name``: dataset or store name)."""
         from unyt import unyt_array
 
