@@ -135,7 +135,8 @@ class Snapshot:
 
             with h5py.File(self.path, "r") as f:
                 self._cache[ds] = f["PartType0"][ds][...]
-        return unyt_array(self._cache[ds], code_unit(DATASET_DIMS.get(ds, (0, 0, 0))),
+        # a copy: changing the array in place must not change the next read
+        return unyt_array(self._cache[ds].copy(), code_unit(DATASET_DIMS.get(ds, (0, 0, 0))),
                           registry=self.registry)
 
     def __contains__(self, name: object) -> bool:
