@@ -70,10 +70,14 @@ def plot_panels(snaps, out: str | Path, kind: str = "column", axis: int = 2, at:
     shown, vmin, vmax, cmap = images.colour_scale(pics, clim)
     plt = images.figure()
     k = len(pics)
-    fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.6, 3.6), squeeze=False)
-    for ax, d, img, pic in zip(axes[0], data, shown, pics):
+    # constrained: labels with units are long, and must not run into the next panel
+    fig, axes = plt.subplots(1, k, figsize=(3.2 * k + 1.6, 3.8), squeeze=False,
+                             layout="constrained")
+    for j, (ax, d, img, pic) in enumerate(zip(axes[0], data, shown, pics)):
         im = images.draw(ax, img, pic.extent, vmin, vmax, cmap)
         images.label_axes(ax, d, pic.axis)
+        if j:
+            ax.set_ylabel("")  # the row shares the first panel's
         ax.set_title(images.time_label(d))
     fig.colorbar(im, ax=list(axes[0]), label=pics[0].label, shrink=0.9)
     name = (data[0].source or {}).get("run", {}).get("name", "")
