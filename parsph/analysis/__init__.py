@@ -1,1 +1,1 @@
-"""Exact solutions and diagnostics used by tests, docs and ``parsph plot``."""
+"""Exact solutions and diagnostics used by tests, docs, ``parsph plot`` and ``parsph movie``."""

@@ -118,8 +118,8 @@ def _quantity(snap: Snapshot, kind: str):
         from parsph.analysis.gas import gas_state
 
         if "InternalEnergy" not in snap or "Density" not in snap:
-            raise ParsphError(f"'parsph plot {kind}' needs Density and InternalEnergy in the "
-                              "snapshot")
+            raise ParsphError(f"a {kind} image needs Density and InternalEnergy in the "
+                              f"snapshot '{snap.path}'")
         values = gas_state(snap["Density"].v, snap["InternalEnergy"].v, snap.source or {},
                            snap["ParticleIDs"].v if "ParticleIDs" in snap else None)[quantity]
         if quantity == "temperature":
