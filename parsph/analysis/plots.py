@@ -43,9 +43,8 @@ def plot_energies(run_dir: str | Path, out: str | Path, title: str | None = None
     return _save(fig, plt, out)
 
 
-def _arrays(path: str | Path) -> dict:
+def _arrays(snap: Snapshot) -> dict:
     """Every field of a snapshot in code units, with its time, dimension and scene."""
-    snap = Snapshot(path)
     d = {k: snap[k].v for k in snap.fields}
     d.update(Time=float(snap.time.v), dim=snap.dim, scene=snap.source or {})
     return d
@@ -92,6 +91,7 @@ def plot_profile(snap: str | Path, out: str | Path) -> Path:
     """Particle profiles against the scene's exact solution where it has one
     (shock tube: Riemann; Sedov: similarity solution; polytrope: Lane-Emden;
     Evrard: the initial 1/r profile for reference)."""
+    snap = Snapshot(snap)
     d = _arrays(snap)
     scene, t = d["scene"], d["Time"]
     kind = scene.get("initial", {}).get("kind", "")
@@ -100,21 +100,38 @@ def plot_profile(snap: str | Path, out: str | Path) -> Path:
     if kind == "shock_tube":
         fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
         _tube(axes, d, scene, t)
+        for ax, dims, name in zip(axes, PROFILE_DIMS, ("density", "velocity", "pressure")):
+            _in_units(ax, snap, dims, name, "x")
     else:
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
         com = (d["Masses"][:, None] * x).sum(0) / d["Masses"].sum()
         r = np.linalg.norm(x - (com if kind != "sedov" else 0.0), axis=1)
         ax.plot(r, d.get("Density", np.zeros_like(r)), ".", ms=1.5, label="particles")
         _radial_reference(ax, kind, scene, t, r)
-        ax.set_xlabel("r")
-        ax.set_ylabel("density")
+        _in_units(ax, snap, PROFILE_DIMS[0], "density", "r")
         ax.set_yscale("log" if kind in ("evrard", "polytrope") else "linear")
         if kind in ("evrard",):
             ax.set_xscale("log")
         ax.legend(fontsize=8)
-        ax.set_title(f"{scene.get('run', {}).get('name', '')}  t = {t:.4g}")
+        ax.set_title(f"{scene.get('run', {}).get('name', '')}  {images.time_label(snap)}")
     fig.tight_layout()
     return _save(fig, plt, out)
+
+
+#: (length, mass, time) exponents of the profiles' density, velocity and pressure
+PROFILE_DIMS = ((-3, 1, 0), (1, 0, -1), (-1, 1, -2))
+
+
+def _in_units(ax, snap: Snapshot, dims: tuple[int, int, int], name: str, x: str) -> None:
+    """A profile's axes labelled in the scene's units: its curves (particles and the
+    exact solution, drawn in code units) scaled to cgs where the scene is physical."""
+    factor = images.cgs_factor(dims, snap)
+    for line in ax.lines:
+        line.set_ydata(np.asarray(line.get_ydata()) * factor)
+    ax.relim()
+    ax.autoscale_view()
+    ax.set_xlabel(f"{x} [{images.length_label(snap)}]")
+    ax.set_ylabel(f"{name} [{images.unit_label(dims, snap)}]")
 
 
 def _tube(axes, d, scene, t):
@@ -132,8 +149,6 @@ def _tube(axes, d, scene, t):
         ax.plot(x, q, ".", ms=2, label="particles")
         if exact is not None:
             ax.plot(xx, exact[k], "k-", lw=0.8, label="exact")
-        ax.set_xlabel("x")
-        ax.set_ylabel(name)
     axes[0].legend(fontsize=8)
     axes[1].set_title(f"{scene.get('run', {}).get('name', '')}  t = {t:.4g}")
 
