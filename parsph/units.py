@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from parsph.errors import SceneError
+
+if TYPE_CHECKING:
+    from unyt import UnitRegistry
 
 # cgs constants: CODATA 2018 (G, k_B and eV exact or recommended), IAU 2012/2015
 # nominal values (au exact, R_sun nominal, GM_sun nominal), Julian year.
@@ -32,6 +36,11 @@ MASS_UNITS: dict[str, float] = {"g": 1.0, "kg": 1e3, "mearth": MEARTH, "mjup": M
 LENGTH_UNITS: dict[str, float] = {"cm": 1.0, "m": 1e2, "km": 1e5, "rsun": RSUN, "au": AU,
                                   "pc": PC}
 DIMENSIONLESS = "none"
+#: unyt's symbols of the named units, with parsph's values in cgs
+NAMED_IN_CGS = {"AU": AU, "pc": PC, "Rsun": RSUN, "Msun": MSUN, "Mjup": MJUP,
+                "Mearth": MEARTH, "yr": YEAR}
+_SI_PER_CGS = {**dict.fromkeys(("AU", "pc", "Rsun"), 1e-2),
+               **dict.fromkeys(("Msun", "Mjup", "Mearth"), 1e-3), "yr": 1.0}
 
 
 @dataclass(frozen=True)
@@ -83,6 +92,26 @@ class Units:
         if not self.physical:
             raise SceneError(f"{what} needs physical units: set [units] mass and length")
 
+    def unit_registry(self) -> "UnitRegistry":
+        """A unyt registry with ``code_length``, ``code_mass`` and ``code_time``: these
+        units in cgs for a physical scene, dimensionless (1) for a dimensionless one."""
+        from unyt import UnitRegistry, dimensions
+
+        reg = UnitRegistry()
+        # unyt keeps base values in SI: metres, kilograms, seconds
+        for name, value, dim in (("code_length", self.length_cm * 1e-2, dimensions.length),
+                                 ("code_mass", self.mass_g * 1e-3, dimensions.mass),
+                                 ("code_time", self.time_s, dimensions.time)):
+            if self.physical:
+                reg.add(name, value, dim)
+            else:
+                reg.add(name, 1.0, dimensions.dimensionless)
+        # unyt's own au, Msun, ... differ from parsph's (IAU nominal) by up to 3e-6:
+        # in this registry the names mean what they mean in a scene's [units]
+        for symbol, cgs in NAMED_IN_CGS.items():
+            reg.modify(symbol, cgs * _SI_PER_CGS[symbol])
+        return reg
+
     def gadget_attributes(self) -> dict[str, float]:
         return {
             "UnitLength_in_cm": self.length_cm,
@@ -91,6 +120,14 @@ class Units:
             "UnitTime_in_s": self.time_s,
             "UnitEnergy_in_cgs": self.mass_g * self.velocity_cm_s**2,
         }
+
+
+def code_unit(dims: tuple[int, int, int]) -> str:
+    """The unyt expression of (length, mass, time) exponents in code units,
+    e.g. ``code_mass*code_length**-3`` ("dimensionless" for none)."""
+    parts = [f"{name}**{e}" if e != 1 else name
+             for name, e in zip(("code_length", "code_mass", "code_time"), dims) if e != 0]
+    return "*".join(parts) or "dimensionless"
 
 
 def _unit_value(key: str, value: str | float, names: dict[str, float]) -> float | None:
