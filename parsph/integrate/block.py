@@ -47,7 +47,6 @@ import numpy as np
 
 from parsph.integrate.block_arrays import kick_rows, predict_all
 from parsph.particles import FIELDS, FieldSpec
-from parsph.physics.density import softening_term
 
 #: ticks per cycle: a particle may fall to 40 levels below the cycle length
 TICKS = 1 << 40
@@ -119,7 +118,7 @@ class BlockLeapfrog:
         #: grad-h's Omega and the softening term zeta, drifted at the rates their last
         #: step measured (they enter the forces on active neighbours)
         self.linear = (("omega",) if scene.gradh else ()) + \
-            (("zeta",) if softening_term(scene) is not None else ())
+            (("zeta",) if scene.gradh_softening else ())
         self.fields = ("vpred", "upred", "tick_begin", "tick_end") + \
             (("rho_drift", "h_drift") if scene.hydro is not None else ()) + \
             tuple(name + "_drift" for name in self.linear)

@@ -245,7 +245,7 @@ def softening_term(scene) -> tuple[int, float, float] | None:
     from parsph.physics.gravity_laws import GAUSS_H, GAUSS_KERNEL, softening_code
 
     g = scene.gravity
-    if not scene.gradh or g is None or g.softening != "kernel" or g.h_grav == "constant":
+    if not scene.gradh_softening:
         return None
     soft = softening_code(g.softening, scene.hydro.kernel if scene.hydro else "cubic")
     return soft, GAUSS_H if soft == GAUSS_KERNEL else 1.0, g.G

@@ -51,5 +51,13 @@ class Scene:
         return g is not None and g.softening == "kernel" and g.h_grav == "gradh"
 
     @property
+    def gradh_softening(self) -> bool:
+        """Grad-h SPH's softening term zeta: gravity softened by the kernel of the h
+        that grad-h solves with the density."""
+        g = self.gravity
+        return self.gradh and g is not None and g.softening == "kernel" and \
+            g.h_grav != "constant"
+
+    @property
     def energy_equation(self) -> bool:
         return self.eos is not None and self.eos.kind in ("ideal", "h2_he")
