@@ -14,6 +14,10 @@ MPIFLAGS ?= --oversubscribe --mca rmaps_base_oversubscribe 1
 TEST_TIMEOUT ?= 2400
 MPI_TEST_TIMEOUT ?= 900
 # rank independence at -n 8: hydro + gravity, tree gravity, block steps, a shock with conductivity
+# -n 3: the files whose results depend on how the ranks split (the bench's byte
+# accounting and the preparation cache are covered at -n 2 and 4)
+MPI3_FILES ?= test_rank_independence.py test_pair_terms_mpi.py test_io_mpi.py test_domains.py \
+  test_memory_per_rank.py
 RANKS8_CASES ?= test_bitwise_across_rank_counts and (cold_evrard or plummer_relative or evrard_block or sedov_block or noh_conductivity or evrard_gradh)
 
 .PHONY: setup run test test-serial test-mpi test-slurm slurm-packages warmup bench clean
@@ -40,11 +44,14 @@ test-serial:
 	timeout $(TEST_TIMEOUT) $(PY) -m pytest -q
 
 test-mpi:
-	@for n in 2 3 4; do \
+	@for n in 2 4; do \
 	  echo "== pytest under mpirun -n $$n"; \
 	  timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n $$n $(PY) -m pytest -q --with-mpi \
 	    -m "mpi" -p no:cacheprovider tests/mpi || exit $$?; \
 	done
+	@echo "== pytest under mpirun -n 3 (an odd split): rank independence, domains, I/O, memory"
+	timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n 3 $(PY) -m pytest -q --with-mpi \
+	  -m "mpi" -p no:cacheprovider $(addprefix tests/mpi/,$(MPI3_FILES))
 	@echo "== pytest under mpirun -n 8 (oversubscribed): the key cases of rank independence"
 	timeout $(MPI_TEST_TIMEOUT) $(MPIRUN) $(MPIFLAGS) -n 8 $(PY) -m pytest -q --with-mpi \
 	  -m "mpi" -p no:cacheprovider tests/mpi/test_rank_independence.py \

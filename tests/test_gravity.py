@@ -1,6 +1,7 @@
 """Self-gravity: tree against direct summation, the softening law, and the
 gravitating scenes (Evrard collapse, Plummer sphere, static polytrope)."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -114,19 +115,28 @@ def test_gravity_only_scene_has_no_hydro():
     assert "Density" not in p["outputs"] and "Potential" in p["outputs"]
 
 
+LONG = os.environ.get("PARSPH_LONG_TESTS") == "1"
+
+
 @pytest.mark.slow
-def test_evrard_collapse(run, tmp_path):
-    """N = 10^4: Omega(0) = -2/3 within 1% (softening and discreteness: measured
-    -0.6641), thermal energy 0.05, total energy conserved to 1% to t = 3
-    (measured 0.94%: the force omits the dh/dt terms; with the time-integrated
-    Omega the total holds to 1.1e-4, bounded here at 1e-3)."""
-    sim = run("evrard", ["run.snapshots=false"])
+@pytest.mark.parametrize("n, lost", [
+    (4000, (0.008, 0.03)),
+    pytest.param(10000, (0.005, 0.01), marks=pytest.mark.skipif(
+        not LONG, reason="6 minutes: PARSPH_LONG_TESTS=1 runs the catalogue's 10^4")),
+])
+def test_evrard_collapse(run, tmp_path, n, lost):
+    """Omega(0) = -2/3 within 1% (softening and discreteness), thermal energy
+    0.05, a collapse and bounce to t = 3 that loses E_tot at the ~1% level the
+    thesis names (the force omits the dh/dt terms: measured 1.62% at N = 4000,
+    0.94% at 10^4), while the time-integrated Omega closes the total to 1e-3
+    (measured 1.6e-4 and 1.1e-4). Omega(0): -0.6619 and -0.6641."""
+    sim = run("evrard", ["run.snapshots=false", f"initial.n={n}"])
     d = read_diagnostics(tmp_path)
     assert d["E_pot"][0] == pytest.approx(-2 / 3, rel=0.01)
     assert d["E_therm"][0] == pytest.approx(0.05, rel=1e-12)
     assert sim.t == pytest.approx(3.0)
     drift = relative_drift(d["E_tot"])
-    assert drift < 0.01, drift
+    assert lost[0] < drift < lost[1], drift
     drift_int = relative_drift(d["E_tot_int"])
     assert drift_int < 1e-3, drift_int
     assert np.max(d["E_kin"]) > 0.3  # it did collapse and bounce
