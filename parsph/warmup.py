@@ -9,10 +9,13 @@ about the same time. Under an MPI launcher (a rank must not start processes
 that initialise MPI again) the variants run one after the other."""
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 from parsph.errors import RunError
@@ -88,11 +91,28 @@ def run_part(indices, comm=None) -> None:
 
 
 def _run_parts_at_once() -> None:
-    """Each part of PARTS in a fresh Python process, all at once."""
-    procs = [subprocess.Popen([sys.executable, "-m", "parsph.warmup", ",".join(map(str, part))],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    """Each part of PARTS in a fresh Python process, all at once. The processes end
+    with this one: a job script that stops the warm-up (a time-limit warning) and
+    then removes its cache must not have them write into it afterwards."""
+    me = str(os.getpid())
+    procs = [subprocess.Popen([sys.executable, "-m", "parsph.warmup", ",".join(map(str, part)),
+                               me], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
              for part in PARTS]
-    errors = [p.communicate()[1] for p in procs]
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, stop) if main else None
+    try:
+        errors = [p.communicate()[1] for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        if main:
+            signal.signal(signal.SIGTERM, previous)
     for p, err in zip(procs, errors):
         if p.returncode != 0:
             tail = (err or "").strip().splitlines()[-1:] or ["(no message)"]
@@ -136,5 +156,18 @@ def _parallel_kernels() -> None:
                     reach, reach, 0.25, criterion, 0.005, 1.0, emit, opened)
 
 
-if __name__ == "__main__":  # one part of a parallel warm-up: python -m parsph.warmup 0,1,2
+def _end_with_parent(parent: int) -> None:
+    """Have the kernel stop this process when the warm-up that started it ends, even
+    by SIGKILL (Linux); exit at once if it has already gone."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:
+        sys.exit(1)
+
+
+if __name__ == "__main__":  # one part of a parallel warm-up: python -m parsph.warmup 0,1,2 PID
+    _end_with_parent(int(sys.argv[2]))
     run_part(int(i) for i in sys.argv[1].split(","))

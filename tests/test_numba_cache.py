@@ -1,6 +1,16 @@
 """Cached kernels are dropped when any parsph source changes (numba alone would
 keep a kernel whose inlined helpers in another module were edited)."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
 from parsph import numba_cache
+from parsph import warmup as warmup_mod
 
 
 def test_stale_kernels_are_dropped_once(tmp_path, monkeypatch):
@@ -35,8 +45,6 @@ def test_warmup_parts_cover_every_variant_once(monkeypatch):
 
 
 def test_warmup_jobs_must_be_positive(capsys):
-    import pytest
-
     from parsph.cli import main
 
     for bad in ("0", "-1", "two"):
@@ -44,3 +52,25 @@ def test_warmup_jobs_must_be_positive(capsys):
             main(["warmup", "--jobs", bad])
         assert exc.value.code == 2
         assert "--jobs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_stopped_warmup_leaves_no_compiling_process(tmp_path, sig):
+    """A job script stops the warm-up at a warning and removes its own cache: the
+    compiling processes end with the warm-up and write nothing after."""
+    cache = tmp_path / "numba"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    for name in warmup_mod.LAUNCHER_MARKS:
+        env.pop(name, None)
+    proc = subprocess.Popen([sys.executable, "-m", "parsph", "warmup", "--jobs", "2"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not list(cache.rglob("*.nbi")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)  # the parts are compiling
+    assert proc.poll() is None, "the warm-up ended before it could be stopped"
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    time.sleep(1.0)
+    shutil.rmtree(cache)
+    time.sleep(3.0)
+    assert not cache.exists(), "a compiling process outlived the warm-up"
