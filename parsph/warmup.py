@@ -42,8 +42,9 @@ VARIANTS = [
 ]
 
 
-#: the two halves of VARIANTS that compile mostly different kernels (gravity first:
-#: the grad-h Evrard variant of the hydro half then finds the walks compiled)
+#: the two halves of VARIANTS that compile mostly different kernels, about 36 and 41 s
+#: cold (the gravity half starts with the Plummer variants, so the hydro half's grad-h
+#: Evrard, run last, finds the tree walks compiled)
 PARTS = ([0, 1, 2, 3, 4, 5, 6, 10], [9, 11, 12, 7, 8])
 #: environment variables that mark a process as a rank of an MPI launcher
 LAUNCHER_MARKS = ("OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE")
