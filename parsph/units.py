@@ -92,6 +92,12 @@ class Units:
         if not self.physical:
             raise SceneError(f"{what} needs physical units: set [units] mass and length")
 
+    def cgs_factor(self, dims: tuple[int, int, int]) -> float:
+        """What turns a code quantity of (length, mass, time) exponents into cgs
+        (1 for dimensionless code units)."""
+        L, M, T = dims
+        return self.length_cm**L * self.mass_g**M * self.time_s**T
+
     def unit_registry(self) -> "UnitRegistry":
         """A unyt registry with ``code_length``, ``code_mass`` and ``code_time``: these
         units in cgs for a physical scene, dimensionless (1) for a dimensionless one."""

@@ -45,14 +45,6 @@ def unit_label(dims: tuple[int, int, int], snap: Snapshot) -> str:
                     for k in order if dims[k] != 0)
 
 
-def cgs_factor(dims: tuple[int, int, int], snap: Snapshot) -> float:
-    """What turns code units of these exponents into cgs (1 for a dimensionless scene)."""
-    u = snap.units
-    if not u.physical:
-        return 1.0
-    return u.length_cm ** dims[0] * u.mass_g ** dims[1] * u.time_s ** dims[2]
-
-
 def length_label(snap: Snapshot) -> str:
     """The unit of positions: the scene's length unit by name, else its size in cm."""
     if not snap.units.physical:
@@ -104,7 +96,7 @@ def picture(snap: Snapshot, kind: str, axis: int, at: float, npix: int, extent) 
                 "slice": f"density at {names[axis]} = {at:g}"}[mode]
     unit = unit_label(dims, snap) if dims is not None else "K"
     label = ("log10 " if scale != "linear" else "") + what + (f" [{unit}]" if unit else "")
-    factor = cgs_factor(dims, snap) if dims is not None else 1.0
+    factor = snap.units.cgs_factor(dims) if dims is not None else 1.0
     return Picture(img * factor, ext, axis, label, scale)
 
 

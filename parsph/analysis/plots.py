@@ -125,7 +125,7 @@ PROFILE_DIMS = ((-3, 1, 0), (1, 0, -1), (-1, 1, -2))
 def _in_units(ax, snap: Snapshot, dims: tuple[int, int, int], name: str, x: str) -> None:
     """A profile's axes labelled in the scene's units: its curves (particles and the
     exact solution, drawn in code units) scaled to cgs where the scene is physical."""
-    factor = images.cgs_factor(dims, snap)
+    factor = snap.units.cgs_factor(dims)
     for line in ax.lines:
         line.set_ydata(np.asarray(line.get_ydata()) * factor)
     ax.relim()

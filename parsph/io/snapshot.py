@@ -128,7 +128,7 @@ def _dataset_attrs(ds: str, units) -> dict:
     doc = spec.doc
     tokens = " ".join(f"{u}^{e}" if e != 1 else u
                       for u, e in (("U_M", M), ("U_L", L), ("U_T", T)) if e != 0)
-    return {"CGSConversionFactor": units.length_cm**L * units.mass_g**M * units.time_s**T,
+    return {"CGSConversionFactor": units.cgs_factor(spec.dims),
             "aexp-scale-exponent": 0.0, "h-scale-exponent": 0.0,
             "VarDescription": f"{doc} [{tokens}]" if tokens else doc}
 
