@@ -59,6 +59,12 @@ class ForceContext:
     pairs: int = 0  # neighbour pairs of the owned particles in the last evaluation
     nbr_buffer: np.ndarray | None = None  # reused neighbour-index storage
     cand_buffer: np.ndarray = field(default_factory=lambda: np.empty(4096, np.int64))
+    #: one rank: the k-th search keeps its candidate pairs for the lists to filter
+    #: (parsph.tree.kept_pairs); ``kept`` holds this evaluation's, or None
+    keep_pairs: bool = False
+    kept: object = None
+    kept_buffers: object = None
+    kept_pause: int = 0  # evaluations left without keeping, after one whose h grew too much
     #: block time steps: the own rows (0-based) this evaluation updates, or None for all
     active: np.ndarray | None = None
     active_mask: np.ndarray | None = None  # the same as a uint8 flag per own row

@@ -32,6 +32,7 @@ from numba import njit, prange
 from parsph.effects import Effect
 from parsph.kernels import CUBIC, GAUSS_CUT, kernel_dw, kernel_dwdh, kernel_w
 from parsph.physics.gravity_laws import softened
+from parsph.physics.neighbours import check_support, neighbour_lists
 from parsph.tree.octree import pair_offset
 
 #: grad-h Omega's floor: it reaches 0 only where a particle's own term is all its
@@ -211,13 +212,16 @@ class SPHDensity(Effect):
     def prepare(self, ctx) -> None:
         ctx.kernel, ctx.norm, ctx.support = self.kernel, self.norm, self.support
         ctx.reach = 1.0 + self.spread
+        # the lists below filter the k-th search's kept pairs when the rows stay the same
+        # between the two: on one rank (several re-enter the work store in between)
+        ctx.keep_pairs = not ctx.distributed
 
     def stages(self):
         return {"neighbours": self.neighbours, "density": self.density}
 
     def neighbours(self, ctx) -> None:
         h = ctx.store["h"]
-        _check_support(self.scene, ctx.period,
+        check_support(self.scene, ctx.period,
                        self.support * ctx.domain.max(float(h[ctx.own].max(initial=0.0))))
         ctx.nbr_off, ctx.nbr_idx = neighbour_lists(ctx, h, self.support, self.spread, ctx.active)
         ctx.pairs = ctx.nbr_idx.size
@@ -249,46 +253,3 @@ def softening_term(scene) -> tuple[int, float, float] | None:
         return None
     soft = softening_code(g.softening, scene.hydro.kernel if scene.hydro else "cubic")
     return soft, GAUSS_H if soft == GAUSS_KERNEL else 1.0, g.G
-
-
-def neighbour_lists(ctx, h: np.ndarray, support: float, spread: float,
-                    rows: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """CSR lists (off, idx) of the own rows ``rows`` (0-based; None: all) along the
-    tree: every j with r_ij < support ((h_i + h_j) / 2 + spread |h_i - h_j| / 2), in
-    canonical order."""
-    from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,
-                                             group_neighbour_lists_threaded)
-
-    s, tree = ctx.store, ctx.tree
-    tree.set_hmax(h)
-    lo, hi = ctx.lo, ctx.hi
-    mask = None
-    if rows is not None:
-        mask = np.zeros(hi - lo, np.uint8)
-        mask[rows] = 1
-    off = np.empty(hi - lo + 1, np.int64)
-    if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
-        ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
-    while True:
-        m = ctx.run_kernel(group_neighbour_lists, group_neighbour_lists_threaded, s["pos"], h,
-                           lo, hi, support, tree.start, tree.end, tree.next, tree.leaf,
-                           tree.box_lo, tree.box_hi, tree.hmax, ctx.period, off,
-                           ctx.nbr_buffer, ctx.cand_buffer, mask, spread)
-        if m >= 0:
-            break
-        if m == -1:
-            ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
-        else:
-            ctx.grow_candidates()
-    if rows is not None:  # block steps, or unsettled h: the lists of those rows alone
-        return compact_lists(off, ctx.nbr_buffer, rows)
-    return off, ctx.nbr_buffer[:m]
-
-
-def _check_support(scene, period, reach: float) -> None:
-    from parsph.errors import RunError
-
-    for k in range(3):
-        if period[k] > 0 and reach > 0.5 * period[k]:
-            raise RunError(f"a kernel support ({reach:.4g}) exceeds half the periodic box along "
-                           f"axis {k} ({period[k]:.4g}): use more particles or fewer neighbours")

@@ -127,7 +127,7 @@ def grad_h(ctx, h0: np.ndarray, eta: float, tol: float, dim: int) -> np.ndarray:
     h0 (one per target). On several ranks the ghosts within each candidate radius
     are imported first; the rounds end together on every rank."""
     from parsph.errors import RunError
-    from parsph.physics.density import neighbour_lists
+    from parsph.physics.neighbours import neighbour_lists
 
     rows = np.arange(ctx.hi - ctx.lo) if ctx.active is None else ctx.active
     h = np.array(h0, dtype=np.float64)

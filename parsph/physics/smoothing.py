@@ -17,8 +17,8 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
-from parsph.tree.search import (count_within, group_kth_distance, group_kth_distance_threaded,
-                                 kth_neighbour_distance)
+from parsph.tree.search import (GUESS_MARGIN, count_within, group_kth_distance,
+                                 group_kth_distance_threaded, kth_neighbour_distance)
 
 #: h is never below this fraction of the particle set's size (coincident particles): far
 #: below the Morton key resolution (2^-21 of it), so it never binds a resolved particle
@@ -33,6 +33,8 @@ def kth_distances(pos, lo, hi, kk, tree, period, guess: np.ndarray | None, ctx) 
     tree group serves its particles, which is exact and much cheaper than the
     heap search used without it."""
     d = np.zeros(hi - lo)  # block steps: rows of groups without active particles stay 0
+    if guess is not None and ctx.keep_pairs and _kept_distances(pos, lo, hi, kk, guess, ctx, d):
+        return d
     if guess is None:
         kth_neighbour_distance(pos, np.arange(lo, hi), kk, tree.start, tree.end, tree.next,
                                tree.leaf, tree.box_lo, tree.box_hi, period, d)
@@ -42,6 +44,37 @@ def kth_distances(pos, lo, hi, kk, tree, period, guess: np.ndarray | None, ctx) 
                              tree.box_hi, period, d, ctx.cand_buffer, ctx.active_mask) < 0:
             ctx.grow_candidates()
     return d
+
+
+def _kept_distances(pos, lo, hi, kk, guess, ctx, d) -> bool:
+    """The k-th distances into d by the search that keeps its candidate pairs for the
+    neighbour lists (ctx.kept); False when it does not run (see ``ctx.kept_pause``)."""
+    from parsph.tree.kept_pairs import (GROW, KeptPairs, group_kth_keeping,
+                                        group_kth_keeping_threaded)
+
+    if ctx.kept_pause > 0:
+        ctx.kept_pause -= 1
+        return False
+    tree, h = ctx.tree, ctx.store["h"]
+    tree.set_hmax(h)
+    kept = ctx.kept_buffers = (ctx.kept_buffers or KeptPairs(hi - lo)).fit(hi - lo)
+    while True:
+        m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, lo, hi, kk,
+                           guess, 0.5 * ctx.support, GROW, ctx.reach - 1.0, tree.start,
+                           tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi, tree.hmax,
+                           ctx.period, d, ctx.cand_buffer, ctx.active_mask, kept.kstart,
+                           kept.kend, kept.kidx, kept.kd2)
+        if m >= 0:
+            break
+        if m == -3:
+            return False
+        if m == -1:
+            kept.grow()
+        else:
+            ctx.grow_candidates()
+    kept.hp = h[lo:hi].copy()
+    ctx.kept = kept
+    return True
 
 
 def iterative_h(pos, targets, h_old, n_neigh, dim, tree, period, h_factor: float,
@@ -103,12 +136,14 @@ class SmoothingLength(Effect):
         return {"smoothing": self.smoothing}
 
     def smoothing(self, ctx) -> None:
+        ctx.kept = None  # kept pairs live for one evaluation
         s, own = ctx.store, ctx.own
         kk = min(self.n_neigh, ctx.domain.n_total() - 1)
         if self.method == "gradh" and kk > 0:
             h = self._grad_h(ctx, kk)
         elif self.method != "iterative" or not ctx.evaluated:
-            guess = 2.1 * s["h"][own] / self.h_factor if ctx.evaluated else None
+            # last step's support, GUESS_MARGIN wider: its k-th distance is near that
+            guess = 2.0 * GUESS_MARGIN * s["h"][own] / self.h_factor if ctx.evaluated else None
             d = self._settled_distances(ctx, kk, guess)
             if ctx.active is not None:
                 d = d[ctx.active]

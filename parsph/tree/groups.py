@@ -48,17 +48,19 @@ def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi,
-                      period, cand, spread=0.0):
+                      period, cand, spread=0.0, either=False):
     """Indices of the particles of every leaf whose box comes within
     rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the box glo..ghi (a
     group's node box, or the box of its active particles; spread 1:
-    2 coef max(hg, hmax[node])), in key order. Returns the count, or -1 if ``cand`` is
+    2 coef max(hg, hmax[node])), in key order; ``either``: within the larger of rfix
+    and the second term instead of their sum. Returns the count, or -1 if ``cand`` is
     too small."""
     nn = start.size
     m = 0
     node = 0
     while node < nn:
-        reach = rfix + coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
+        pair = coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
+        reach = max(rfix, pair) if either else rfix + pair
         if span_box_dist2(glo, ghi, box_lo, box_hi, node, period) >= reach * reach:
             node = nxt[node]
         elif leaf[node]:

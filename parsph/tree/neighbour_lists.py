@@ -73,18 +73,26 @@ def group_neighbour_lists_threaded(chunks, pos, h, lo, hi, support, start, end, 
                                    hi, 0.5 * support, start, end, nxt, leaf, box_lo, box_hi, hmax,
                                    period, off, idx, share[c], share[c + 1], np.empty_like(cand),
                                    active, spread)
+    return close_up(chunks, first, share, stop, off, idx, hi - lo)
+
+
+@njit(cache=True)
+def close_up(chunks, first, share, stop, off, idx, n):
+    """Join the per-chunk shares idx[share[c]:stop[c]] of the lists of rows
+    first[c]..first[c + 1]-1 into one CSR (off[:n + 1], idx): shares only move
+    towards the front. Returns the entry count, or the first negative stop."""
     for c in range(chunks):
         if stop[c] < 0:
             return stop[c]
     m = 0
-    for c in range(chunks):  # close up: shares only move towards the front
+    for c in range(chunks):
         shift = share[c] - m
         for k in range(share[c], stop[c]):
             idx[k - shift] = idx[k]
         for i in range(first[c], first[c + 1]):
             off[i] -= shift
         m += stop[c] - share[c]
-    off[hi - lo] = m
+    off[n] = m
     return m
 
 
@@ -98,6 +106,7 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
     ghi = np.empty(3)
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
+    flag = np.empty(cand.size, np.int64)
     for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
@@ -122,9 +131,11 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             candidate_distances2(pos, i, cpos, nc, period, d2)
             if m + nc > cap:
                 return -1
+            for c in range(nc):  # the tests first, in vector lanes
+                rr = half * (hi_ + ch[c] + spread * abs(hi_ - ch[c]))
+                flag[c] = d2[c] < rr * rr
             for c in range(nc):
                 # branch-free compaction: a mispredicted branch per candidate costs more
-                rr = half * (hi_ + ch[c] + spread * abs(hi_ - ch[c]))
                 idx[m] = cand[c]
-                m += 1 if d2[c] < rr * rr else 0
+                m += flag[c]
     return m

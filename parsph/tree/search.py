@@ -191,6 +191,35 @@ def select_kth(buf, m, k, heap):
     return sign * heap[0]
 
 
+#: the band around last step's k-th distance that settles most selections: a search
+#: radius guess is this factor above it (SmoothingLength's 2.1 h against 2 h)
+GUESS_MARGIN = 1.05
+BAND = 0.02
+
+
+@njit(cache=True, inline="always")
+def select_near(buf, m, k, guess, band, heap):
+    """The k-th smallest (0-based) of buf[:m], as :func:`select_kth`, looked for first
+    among the values within BAND of last step's answer (guess / GUESS_MARGIN,
+    squared): when the counts below and above that band bracket k, the answer is
+    the (k - below)-th of the few values inside it. Exact either way."""
+    centre = guess / GUESS_MARGIN
+    lo2 = (centre * (1.0 - BAND)) ** 2
+    hi2 = (centre * (1.0 + BAND)) ** 2
+    below = 0
+    under = 0
+    for q in range(m):  # counts, in vector lanes
+        below += buf[q] < lo2
+        under += buf[q] < hi2
+    if below > k or under <= k:
+        return select_kth(buf, m, k, heap)
+    n = 0
+    for q in range(m):
+        band[n] = buf[q]
+        n += (buf[q] >= lo2) & (buf[q] < hi2)
+    return select_kth(band, n, k - below, heap)
+
+
 @njit(cache=True)
 def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box_hi, period,
                        out, cand, active):
@@ -235,6 +264,8 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     heap = np.empty(cand.size)
     cpos = np.empty((3, cand.size))
     d2 = np.empty(cand.size)
+    flag = np.empty(cand.size, np.int64)
+    band = np.empty(cand.size)
     one = np.empty(1, np.int64)
     res = np.empty(1)
     glo = np.empty(3)
@@ -259,13 +290,13 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
             if active is not None and not active[i - lo]:
                 continue
             candidate_distances2(pos, i, cpos, nc, period, d2)
-            m = _within(d2, cand, nc, i, guess[i - lo], buf)
+            m = _within(d2, cand, nc, i, guess[i - lo], buf, flag)
             if m < kk and guess[i - lo] < rg:
                 # every particle within rg of i is a candidate (i lies in the gathered
                 # box): the group's largest guess settles most particles short of k
-                m = _within(d2, cand, nc, i, rg, buf)
+                m = _within(d2, cand, nc, i, rg, buf, flag)
             if m >= kk:
-                out[i - lo] = np.sqrt(select_kth(buf, m, kk - 1, heap))
+                out[i - lo] = np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
             else:
                 one[0] = i
                 kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start, end,
@@ -275,12 +306,15 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
 
 
 @njit(cache=True, inline="always")
-def _within(d2, cand, nc, i, radius, buf) -> int:
+def _within(d2, cand, nc, i, radius, buf, flag) -> int:
     """buf[:m] = the squared distances d2 of the candidates other than i closer than
-    ``radius``; returns m (branch-free compaction: a mispredicted branch costs more)."""
+    ``radius``; returns m. The tests run first, in vector lanes (into ``flag``), then a
+    branch-free compaction: a mispredicted branch per candidate costs more."""
     r2 = radius * radius
+    for c in range(nc):
+        flag[c] = (d2[c] < r2) & (cand[c] != i)
     m = 0
     for c in range(nc):
         buf[m] = d2[c]
-        m += 1 if (d2[c] < r2) & (cand[c] != i) else 0
+        m += flag[c]
     return m
