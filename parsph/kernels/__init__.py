@@ -75,6 +75,17 @@ def dw_shape(q: float, kernel: int) -> float:
 
 
 @njit(cache=True, inline="always")
+def cubic_shapes(q: float) -> tuple[float, float]:
+    """(w(q), dw/dq) of the M4 spline with both pieces computed and one selected: the
+    bits of :func:`w_shape` and :func:`dw_shape`, without branches, so that loops over
+    neighbours run in vector lanes."""
+    t = 2.0 - q
+    w = 1.0 - 1.5 * q * q + 0.75 * q * q * q if q < 1.0 else (0.25 * t * t * t if q < 2.0 else 0.0)
+    dw = -3.0 * q + 2.25 * q * q if q < 1.0 else (-0.75 * t * t if q < 2.0 else 0.0)
+    return w, dw
+
+
+@njit(cache=True, inline="always")
 def _hinv_pow(h: float, dim: int) -> tuple[float, float]:
     """(1/h, 1/h^dim)."""
     hinv = 1.0 / h
@@ -93,6 +104,16 @@ def kernel_dw(r: float, h: float, dim: int, norm: float, kernel: int) -> float:
     """dW/dr at (r, h)."""
     hinv, hd = _hinv_pow(h, dim)
     return norm * hd * hinv * dw_shape(r * hinv, kernel)
+
+
+@njit(cache=True, inline="always")
+def cubic_w_dwdh(r: float, h: float, dim: int, norm: float) -> tuple[float, float]:
+    """(W, dW/dh) of the M4 spline at (r, h), branch-free: the bits of
+    :func:`kernel_w` and :func:`kernel_dwdh` for ``CUBIC``."""
+    hinv, hd = _hinv_pow(h, dim)
+    q = r * hinv
+    w, dw = cubic_shapes(q)
+    return norm * hd * w, -norm * hd * hinv * (dim * w + q * dw)
 
 
 @njit(cache=True, inline="always")

@@ -30,10 +30,10 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.effects import Effect
-from parsph.kernels import CUBIC, GAUSS_CUT, kernel_dw, kernel_dwdh, kernel_w
+from parsph.kernels import CUBIC, GAUSS_CUT, cubic_w_dwdh, kernel_dw, kernel_dwdh, kernel_w
 from parsph.physics.gravity_laws import softened
 from parsph.physics.neighbours import check_support, neighbour_lists
-from parsph.tree.octree import pair_offset
+from parsph.tree.octree import min_image, pair_offset
 
 #: grad-h Omega's floor: it reaches 0 only where a particle's own term is all its
 #: density (a lone particle, a set smaller than the neighbour number)
@@ -79,6 +79,42 @@ def _corrected_gradient(b, m, dim, rho, inv, out):
             out[a, c] = acc
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _kernel_terms(pos, i, h_i, nx, ny, nz, nh, nm, nk, period, dim, norm, kernel, gradh, w, wh):
+    """w[k] = m_j W(r_ij, h) and (grad-h) wh[k] = m_j dW/dh(r_ij, h) for the neighbours
+    at nx, ny, nz (their h and m in nh, nm), h = h_ij or (grad-h) h_i: the operations
+    of the pair loop (the same bits) on unit-stride rows, one loop per case without
+    branches, so that they run in vector lanes."""
+    x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+    p0, p1, p2 = period[0], period[1], period[2]
+    if kernel == CUBIC and not gradh:
+        for k in range(nk):
+            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
+            w[k] = nm[k] * cubic_w_dwdh(r, 0.5 * (h_i + nh[k]), dim, norm)[0]
+    elif kernel == CUBIC:
+        for k in range(nk):
+            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
+            wk, whk = cubic_w_dwdh(r, h_i, dim, norm)
+            w[k] = nm[k] * wk
+            wh[k] = nm[k] * whk
+    else:
+        for k in range(nk):
+            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
+            hk = h_i if gradh else 0.5 * (h_i + nh[k])
+            w[k] = nm[k] * kernel_w(r, hk, dim, norm, kernel)
+            if gradh:
+                wh[k] = nm[k] * kernel_dwdh(r, hk, dim, norm, kernel)
+
+
+@njit(cache=True, inline="always")
+def _dist2(dx, dy, dz, p0, p1, p2) -> float:
+    """The squared minimum-image length of (dx, dy, dz): pair_offset's operations."""
+    dx = min_image(dx, p0)
+    dy = min_image(dy, p1)
+    dz = min_image(dz, p2)
+    return dx * dx + dy * dy + dz * dz
+
+
 # error_model numpy: the softening law's unused branch divides by zero at r = 0 (self term)
 @njit(cache=True, error_model="numpy")
 def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho, divv, curlv,
@@ -115,27 +151,43 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
     m = np.zeros((3, 3))
     inv = np.zeros((3, 3))
     sreach = 2.0 if kernel == CUBIC else GAUSS_CUT  # the softening's reach in h_ij
+    cap = 0
+    for t in range(t0, t1):
+        cap = max(cap, off[t + 1] - off[t])
+    # the neighbours' x, y, z, h and m as unit-stride rows (separate arrays: rows of
+    # one 2-d array defeat the vectoriser)
+    nx, ny, nz, nh, nm = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
+    w = np.empty(cap)  # m_j W_ij
+    wh = np.empty(cap if omega is not None else 0)  # m_j dW/dh_i
     for t in range(t0, t1):
         i = targets[t]
+        a, nk = off[t], off[t + 1] - off[t]
+        for k in range(nk):
+            j = idx[a + k]
+            nx[k], ny[k], nz[k], nh[k], nm[k] = pos[j, 0], pos[j, 1], pos[j, 2], h[j], mass[j]
+        _kernel_terms(pos, i, h[i], nx, ny, nz, nh, nm, nk, period, dim, norm, kernel,
+                      omega is not None, w, wh)
         s = 0.0
+        dsh = 0.0  # grad-h: sum m_j dW/dh_i
+        for k in range(nk):  # in list order: the canonical sums
+            s += w[k]
+        if omega is not None:
+            for k in range(nk):
+                dsh += wh[k]
         dv = 0.0
         cx = 0.0
         cy = 0.0
         cz = 0.0
-        dsh = 0.0  # grad-h: sum m_j dW/dh_i
         zs = 0.0  # grad-h gravity: -sum m_j dphi/dh_ij
         if gradv is not None:
             b[:, :] = 0.0
             m[:, :] = 0.0
-        for n in range(off[t], off[t + 1]):
+        for n in range(off[t], off[t + 1] if zeta is not None or vel is not None else 0):
             j = idx[n]
             dx, dy, dz = pair_offset(pos, i, j, period)
             r = math.sqrt(dx * dx + dy * dy + dz * dz)
             hij = 0.5 * (h[i] + h[j])
             hk = hij if omega is None else h[i]
-            s += mass[j] * kernel_w(r, hk, dim, norm, kernel)
-            if omega is not None:
-                dsh += mass[j] * kernel_dwdh(r, hk, dim, norm, kernel)
             # the potential has no self term, and beyond the softening dphi/dh = 0
             if zeta is not None and j != i and r < sreach * hij:
                 # dphi/dh = -(phi + r dphi/dr) / h for any law phi = g(r/h) / h
