@@ -9,7 +9,8 @@ import pytest
 from parsph.tree.kept_pairs import (GROW, KeptPairs, group_kth_keeping,
                                     group_kth_keeping_threaded, lists_from_kept,
                                     lists_from_kept_threaded)
-from parsph.tree.search import group_kth_distance, group_neighbour_lists, select_near
+from parsph.tree.search import group_kth_distance, group_neighbour_lists
+from parsph.tree.selection import select_near
 from test_tree import prepare, sets
 
 
@@ -66,11 +67,13 @@ def test_kept_pairs_give_the_bits_of_both_searches(kind, periodic, spread, some_
     h = hp * rng.uniform(0.9, 1.039, n)
     guess = 2.1 * hp * rng.choice([0.5, 1.0, 1.0, 1.0], n)
     active = (rng.uniform(size=n) < 0.3).astype(np.uint8) if some_active else None
-    d0, off0, idx0 = _searches(pos, t, h, guess, 20, period, spread, active)
-    for chunks in (1, 7):
-        d1, off1, idx1 = _kept(pos, t, hp, h, guess, 20, period, spread, active, chunks)
-        assert np.array_equal(d0, d1)
-        assert np.array_equal(off0, off1) and np.array_equal(idx0, idx1)
+    # k = 3: most groups gather more than LOOSE * k candidates and serve runs of rows
+    for k in (3, 20):
+        d0, off0, idx0 = _searches(pos, t, h, guess, k, period, spread, active)
+        for chunks in (1, 7):
+            d1, off1, idx1 = _kept(pos, t, hp, h, guess, k, period, spread, active, chunks)
+            assert np.array_equal(d0, d1)
+            assert np.array_equal(off0, off1) and np.array_equal(idx0, idx1)
 
 
 def test_kept_pairs_serve_only_h_within_their_reach():

@@ -17,8 +17,9 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
-from parsph.tree.search import (GUESS_MARGIN, count_within, group_kth_distance,
-                                 group_kth_distance_threaded, kth_neighbour_distance)
+from parsph.tree.search import (count_within, group_kth_distance, group_kth_distance_threaded,
+                                kth_neighbour_distance)
+from parsph.tree.selection import GUESS_MARGIN
 
 #: h is never below this fraction of the particle set's size (coincident particles): far
 #: below the Morton key resolution (2^-21 of it), so it never binds a resolved particle

@@ -106,6 +106,43 @@ def copy_coordinates(pos, cand, nc, cpos):
         cpos[2, c] = pos[j, 2]
 
 
+#: a group whose gather holds more than LOOSE * k candidates (a group spread over
+#: very different h, as in a centrally concentrated set) hands each run of RUN rows
+#: only the candidates near that run's own box
+LOOSE = 10
+RUN = 8
+
+
+@njit(cache=True, inline="always")
+def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, period, flag, rcand,
+                   rcpos, rch) -> int:
+    """The candidates c of a group's gather (coordinates cpos, h ch) that come within
+    max(rfix, coef (hr + ch[c] + spread |hr - ch[c]|)) of the box rlo..rhi (a run of
+    its rows; hr their largest h), into rcand/rcpos/rch in key order; returns their
+    count. The test has a margin far above rounding, so that it never drops a
+    candidate the pair test of a row inside the box would keep."""
+    tiny = 1e-15 * (period[0] + period[1] + period[2])
+    for c in range(nc):  # the tests first, in vector lanes
+        d2 = 0.0
+        for k in range(3):
+            x = cpos[k, c]
+            g = max(rlo[k] - x, x - rhi[k], 0.0)
+            if period[k] > 0.0:
+                g = min(g, max(rlo[k] - x - period[k], x - period[k] - rhi[k], 0.0),
+                        max(rlo[k] - x + period[k], x + period[k] - rhi[k], 0.0))
+            d2 += g * g
+        reach = max(rfix, coef * (hr + ch[c] + spread * abs(hr - ch[c])))
+        reach = reach * (1.0 + 1e-9) + tiny
+        flag[c] = d2 < reach * reach
+    m = 0
+    for c in range(nc):
+        rcand[m] = cand[c]
+        rcpos[0, m], rcpos[1, m], rcpos[2, m] = cpos[0, c], cpos[1, c], cpos[2, c]
+        rch[m] = ch[c]
+        m += flag[c]
+    return m
+
+
 @njit(cache=True, inline="always")
 def candidate_distances2(pos, i, cpos, nc, period, d2):
     """d2[c] = squared minimum-image distance from particle i to candidate c, with the

@@ -21,10 +21,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
-                                gather_candidates, group_box, groups_of_range)
+from parsph.tree.groups import (GROUP_SIZE, LOOSE, RUN, any_active, candidate_distances2,
+                                copy_coordinates, gather_candidates, group_box, groups_of_range,
+                                run_candidates)
 from parsph.tree.neighbour_lists import close_up
-from parsph.tree.search import _within, kth_neighbour_distance_guess, select_kth, select_near
+from parsph.tree.search import _within, kth_neighbour_distance_guess
+from parsph.tree.selection import select_kth, select_near
 
 
 @njit(cache=True)
@@ -80,10 +82,13 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
     d2 = np.empty(cand.size)
     flag = np.empty(cand.size, np.int64)
     band = np.empty(cand.size)
-    one = np.empty(1, np.int64)
-    res = np.empty(1)
     glo = np.empty(3)
     ghi = np.empty(3)
+    rlo = np.empty(3)
+    rhi = np.empty(3)
+    rcand = np.empty_like(cand)
+    rcpos = np.empty((3, cand.size))
+    rch = np.empty(cand.size)
     m = m0
     for g in range(g0, g1):
         gnode = groups[g]
@@ -105,32 +110,51 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
         copy_coordinates(pos, cand, nc, cpos)
         for c in range(nc):
             ch[c] = hp[cand[c]]
-        for i in range(a, b):
-            if active is not None and not active[i - lo]:
-                continue
-            candidate_distances2(pos, i, cpos, nc, period, d2)
-            if m + nc > cap:
-                return -1
-            m1 = _keep(d2, cand, ch, nc, hp[i], guess[i - lo], coef, spread, kidx, kd2, m, flag)
-            kstart[i - lo], kend[i - lo] = m, m1
-            # the kept set holds every particle within guess_i: its (k+1)-th smallest
-            # distance (i itself is the first) is exact when it lies inside guess_i
-            g2 = guess[i - lo] * guess[i - lo]
-            v = select_near(kd2[m:m1], m1 - m, kk, guess[i - lo], band, heap) \
-                if m1 - m > kk else np.inf
-            m = m1
-            if v < g2:
-                out[i - lo] = np.sqrt(v)
-                continue
-            q = _within(d2, cand, nc, i, rg, buf, flag)  # as the plain search: the group's radius
-            if q >= kk:
-                out[i - lo] = np.sqrt(select_kth(buf, q, kk - 1, heap))
-            else:
-                one[0] = i
-                kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start, end,
-                                             nxt, leaf, box_lo, box_hi, period, res)
-                out[i - lo] = res[0]
+        loose = nc > LOOSE * kk
+        for r0 in range(a, b, RUN if loose else b - a):
+            r1 = min(r0 + RUN, b) if loose else b
+            rr, cs, ps, hs, ns = rg, cand, cpos, ch, nc
+            if loose:  # the candidates near this run's rows alone
+                rr = group_box(pos, guess, lo, active, r0, r1, lo, rlo, rhi)
+                if rr == 0.0:
+                    continue  # no active row in this run
+                hr = group_box(pos, hp, 0, active, r0, r1, lo, rlo, rhi)
+                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, coef, hr, spread, period,
+                                    flag, rcand, rcpos, rch)
+                cs, ps, hs = rcand, rcpos, rch
+            for i in range(r0, r1):
+                if active is not None and not active[i - lo]:
+                    continue
+                candidate_distances2(pos, i, ps, ns, period, d2)
+                if m + ns > cap:
+                    return -1
+                m1 = _keep(d2, cs, hs, ns, hp[i], guess[i - lo], coef, spread, kidx, kd2, m, flag)
+                kstart[i - lo], kend[i - lo] = m, m1
+                out[i - lo] = _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cs, ns, rr,
+                                           start, end, nxt, leaf, box_lo, box_hi, period, buf,
+                                           band, heap, flag)
+                m = m1
     return m - m0
+
+
+@njit(cache=True, inline="always")
+def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, start, end, nxt, leaf,
+                 box_lo, box_hi, period, buf, band, heap, flag) -> float:
+    """The k-th distance of target i from its kept pairs kd2[m:m1], which hold every
+    particle within guess_i: their (k+1)-th smallest distance (i itself is the first)
+    is exact when it lies inside guess_i; otherwise as the plain search (candidates
+    within rr, then a search of its own)."""
+    g = guess[i - lo]
+    v = select_near(kd2[m:m1], m1 - m, kk, g, band, heap) if m1 - m > kk else np.inf
+    if v < g * g:
+        return np.sqrt(v)
+    q = _within(d2, cand, nc, i, rr, buf, flag)
+    if q >= kk:
+        return np.sqrt(select_kth(buf, q, kk - 1, heap))
+    res = np.empty(1)
+    kth_neighbour_distance_guess(pos, np.array([i]), kk, guess[i - lo:i - lo + 1], start, end,
+                                 nxt, leaf, box_lo, box_hi, period, res)
+    return res[0]
 
 
 @njit(cache=True, inline="always")

@@ -12,34 +12,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
-                                gather_candidates, group_box, groups_of_range)
+from parsph.tree.groups import (GROUP_SIZE, LOOSE, RUN, any_active, candidate_distances2,
+                                copy_coordinates, gather_candidates, group_box, groups_of_range,
+                                run_candidates)
 from parsph.tree.groups import list_minimum, walk_groups  # noqa: F401  (re-exported)
 from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,  # noqa: F401
                                          group_neighbour_lists_threaded)
 from parsph.tree.octree import box_dist2, pair_dist2
-
-@njit(cache=True, inline="always")
-def _sift_down(heap, k, p=0):
-    """Restore the max-heap property below position p (the root by default)."""
-    while True:
-        c = 2 * p + 1
-        if c >= k:
-            break
-        if c + 1 < k and heap[c + 1] > heap[c]:
-            c += 1
-        if heap[c] > heap[p]:
-            heap[c], heap[p] = heap[p], heap[c]
-            p = c
-        else:
-            break
-
-
-@njit(cache=True)
-def _heapify(heap, k):
-    for s in range(k // 2 - 1, -1, -1):
-        _sift_down(heap, k, s)
-
+from parsph.tree.selection import _heapify, _sift_down, select_kth, select_near
 
 @njit(cache=True)
 def kth_neighbour_distance(pos, targets, k, start, end, nxt, leaf, box_lo, box_hi, period, out):
@@ -170,57 +150,6 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
 
 
 @njit(cache=True)
-def select_kth(buf, m, k, heap):
-    """The k-th smallest (0-based) of buf[:m], by a bounded max-heap (``heap``: scratch
-    of at least min(k + 1, m - k) slots) of the smaller side: the k + 1 smallest values,
-    or the m - k largest negated (negation is exact). Near the top, as in the k-th
-    neighbour of a guessed radius (k = 49 of about 58), the heap holds a handful of
-    values and most candidates cost one comparison: about twice as fast as quickselect."""
-    if k < m - k:
-        s, sign = k + 1, 1.0
-    else:
-        s, sign = m - k, -1.0
-    for q in range(s):
-        heap[q] = sign * buf[q]
-    _heapify(heap, s)
-    for q in range(s, m):
-        v = sign * buf[q]
-        if v < heap[0]:
-            heap[0] = v
-            _sift_down(heap, s)
-    return sign * heap[0]
-
-
-#: the band around last step's k-th distance that settles most selections: a search
-#: radius guess is this factor above it (SmoothingLength's 2.1 h against 2 h)
-GUESS_MARGIN = 1.05
-BAND = 0.02
-
-
-@njit(cache=True, inline="always")
-def select_near(buf, m, k, guess, band, heap):
-    """The k-th smallest (0-based) of buf[:m], as :func:`select_kth`, looked for first
-    among the values within BAND of last step's answer (guess / GUESS_MARGIN,
-    squared): when the counts below and above that band bracket k, the answer is
-    the (k - below)-th of the few values inside it. Exact either way."""
-    centre = guess / GUESS_MARGIN
-    lo2 = (centre * (1.0 - BAND)) ** 2
-    hi2 = (centre * (1.0 + BAND)) ** 2
-    below = 0
-    under = 0
-    for q in range(m):  # counts, in vector lanes
-        below += buf[q] < lo2
-        under += buf[q] < hi2
-    if below > k or under <= k:
-        return select_kth(buf, m, k, heap)
-    n = 0
-    for q in range(m):
-        band[n] = buf[q]
-        n += (buf[q] >= lo2) & (buf[q] < hi2)
-    return select_kth(band, n, k - below, heap)
-
-
-@njit(cache=True)
 def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box_hi, period,
                        out, cand, active):
     """Exact k-th-neighbour distances of targets lo..hi-1 from radius guesses
@@ -270,6 +199,12 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     res = np.empty(1)
     glo = np.empty(3)
     ghi = np.empty(3)
+    rlo = np.empty(3)
+    rhi = np.empty(3)
+    rcand = np.empty_like(cand)
+    rcpos = np.empty((3, cand.size))
+    ch = np.zeros(cand.size)  # no h reach here: the radius guesses alone
+    rch = np.empty(cand.size)
     for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
@@ -286,22 +221,33 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
-        for i in range(a, b):
-            if active is not None and not active[i - lo]:
-                continue
-            candidate_distances2(pos, i, cpos, nc, period, d2)
-            m = _within(d2, cand, nc, i, guess[i - lo], buf, flag)
-            if m < kk and guess[i - lo] < rg:
-                # every particle within rg of i is a candidate (i lies in the gathered
-                # box): the group's largest guess settles most particles short of k
-                m = _within(d2, cand, nc, i, rg, buf, flag)
-            if m >= kk:
-                out[i - lo] = np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
-            else:
-                one[0] = i
-                kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start, end,
-                                             nxt, leaf, box_lo, box_hi, period, res)
-                out[i - lo] = res[0]
+        loose = nc > LOOSE * kk
+        for r0 in range(a, b, RUN if loose else b - a):
+            r1 = min(r0 + RUN, b) if loose else b
+            rr, cs, ps, ns = rg, cand, cpos, nc
+            if loose:  # the candidates near this run's rows alone
+                rr = group_box(pos, guess, lo, active, r0, r1, lo, rlo, rhi)
+                if rr == 0.0:
+                    continue  # no active row in this run
+                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, 0.0, 0.0, 0.0, period,
+                                    flag, rcand, rcpos, rch)
+                cs, ps = rcand, rcpos
+            for i in range(r0, r1):
+                if active is not None and not active[i - lo]:
+                    continue
+                candidate_distances2(pos, i, ps, ns, period, d2)
+                m = _within(d2, cs, ns, i, guess[i - lo], buf, flag)
+                if m < kk and guess[i - lo] < rr:
+                    # every particle within rr of i is a candidate (i lies in the gathered
+                    # box): the largest guess settles most particles short of k
+                    m = _within(d2, cs, ns, i, rr, buf, flag)
+                if m >= kk:
+                    out[i - lo] = np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
+                else:
+                    one[0] = i
+                    kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start,
+                                                 end, nxt, leaf, box_lo, box_hi, period, res)
+                    out[i - lo] = res[0]
     return 0
 
 
