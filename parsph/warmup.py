@@ -88,6 +88,9 @@ def run_part(indices, comm=None) -> None:
             scene = load_scene(name, sets + ["run.snapshots=false"])
             Simulation(scene, comm=comm or self_comm(), out_dir=tmp, quiet=True).run()
     if 0 in indices:
+        from parsph.tree.kept_pairs import warm_kernels
+
+        warm_kernels()
         _parallel_kernels()
 
 

@@ -251,3 +251,29 @@ class KeptPairs:
         """Whether the lists for the smoothing lengths h_own can be filtered from here."""
         return self.hp is not None and self.hp.size == h_own.size and \
             bool(np.all(h_own <= FIT * self.hp))
+
+
+def warm_kernels() -> None:
+    """Compile the kernels above for all rows and for a subset (block time steps) on a
+    tiny set: whether a run keeps pairs depends on how its h moves, so a short warm-up
+    run may not reach every variant."""
+    from parsph.tree.morton import morton_keys, sort_order
+    from parsph.tree.octree import build_tree
+
+    n = 80
+    pos = np.random.default_rng(0).uniform(size=(n, 3))
+    keys = morton_keys(pos, np.zeros(3), 1.0)
+    order = sort_order(keys, np.arange(n))
+    pos = pos[order]
+    t = build_tree(keys[order], pos, 8)
+    h = np.full(n, 0.15)
+    t.set_hmax(h)
+    for active in (None, np.ones(n, np.uint8)):
+        kept = KeptPairs(n)
+        out = np.empty(n)
+        group_kth_keeping(pos, h, 0, n, 8, 2.1 * h, 1.0, GROW, 0.0, t.start, t.end, t.next,
+                          t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3), out,
+                          np.empty(n, np.int64), active, kept.kstart, kept.kend, kept.kidx,
+                          kept.kd2)
+        lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
+                        np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
