@@ -52,19 +52,21 @@ from parsph.kernels import kernel_dw
 from parsph.tree.octree import pair_offset
 {imports}
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_loop(ARGS):
     pair_loop_range(0, targets.size, ARGS)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def pair_loop_threaded(chunks, ARGS):
     n = targets.size
     for c in prange(chunks):
         pair_loop_range(c * n // chunks, (c + 1) * n // chunks, ARGS)
 
 
-@njit(cache=True)
+# error_model numpy: no zero-division checks (terms computed for every pair and then
+# selected divide where the selection discards them)
+@njit(cache=True, error_model="numpy")
 def pair_loop_range(t0, t1, ARGS):
     for t in range(t0, t1):
         i = targets[t]

@@ -110,14 +110,24 @@ class ViscosityTerm(PairTerm):
         return "mmax = 0.0"
 
     def pair(self) -> str:
-        reconstruct = ("\n    vr = reconstructed_vdotr(gradv, i, j, dx, dy, dz, vdotr, r, hij, "
-                       "eta_crit)" if self.eta_crit is not None else "")
-        balsara = ("\n        pi_ij *= 0.5 * (balsara[i] + balsara[j])" if self.balsara
-                   else "")
+        if self.eta_crit is None:
+            # computed for every pair and selected for the approaching ones: a branch on
+            # the sign of v_ij . x_ij is mispredicted for a large share of the pairs, and
+            # costs more than the division it saves (the same bits either way)
+            balsara = "\npi_v *= 0.5 * (balsara[i] + balsara[j])" if self.balsara else ""
+            return f"""\
+mu = hij * vdotr / (r2 + visc_eta2 * hij * hij)
+pi_v = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]), visc_alpha,
+                    visc_beta){balsara}
+approaching = vdotr < 0.0
+pi_ij = pi_v if approaching else 0.0
+mmax = max(mmax, -mu if approaching else 0.0)
+"""
+        balsara = "\n        pi_ij *= 0.5 * (balsara[i] + balsara[j])" if self.balsara else ""
         return f"""\
 pi_ij = 0.0
 if vdotr < 0.0:
-    vr = vdotr{reconstruct}
+    vr = reconstructed_vdotr(gradv, i, j, dx, dy, dz, vdotr, r, hij, eta_crit)
     if vr < 0.0:
         mu = hij * vr / (r2 + visc_eta2 * hij * hij)
         pi_ij = mg_viscosity(mu, 0.5 * (cs[i] + cs[j]), 0.5 * (rho[i] + rho[j]),
