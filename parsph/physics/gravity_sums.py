@@ -19,6 +19,8 @@ from parsph.physics.gravity_laws import (GAUSS_KERNEL, KERNEL, PLUMMER, kernel_p
 from parsph.tree.octree import box_dist2, boxes_dist2
 
 GEOMETRIC, RELATIVE = 0, 1
+#: the group sums' vector width (8 doubles: AVX-512; measured best of 4, 8 and 16)
+LANES = 8
 
 
 @njit(cache=True, inline="always")
@@ -69,12 +71,21 @@ def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, q
         ay[k] = 0.0
         az[k] = 0.0
         ph[k] = 0.0
+    # padded to whole vectors with copies of the first particle (discarded): a group's
+    # last few lanes would otherwise run in the scalar remainder loop, at the cost of
+    # a whole vector each
+    nv = ng
+    while nv % LANES:
+        x[nv], y[nv], z[nv], hh[nv] = x[0], y[0], z[0], hh[0]
+        ax[nv], ay[nv], az[nv], ph[nv] = 0.0, 0.0, 0.0, 0.0
+        lanes[nv] = -1
+        nv += 1
     for c in range(nnod):
         nd = nodes[c]
         # the node's data as scalars: loads inside the lane loop would block vectorising
         c0, c1, c2, m = com[nd, 0], com[nd, 1], com[nd, 2], M[nd]
         q0, q1, q2, q3, q4, q5 = Q[nd, 0], Q[nd, 1], Q[nd, 2], Q[nd, 3], Q[nd, 4], Q[nd, 5]
-        for k in range(ng):
+        for k in range(nv):
             fx, fy, fz, fp = multipole_field(x[k] - c0, y[k] - c1, z[k] - c2, m, q0, q1, q2, q3,
                                              q4, q5, quadrupole, eps2, G)
             ax[k] += fx
@@ -85,7 +96,7 @@ def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, q
         j = parts[c]
         xj, yj, zj, hj, mj = pos[j, 0], pos[j, 1], pos[j, 2], hg[j], mass[j]
         if soft == KERNEL:
-            for k in range(ng):
+            for k in range(nv):
                 fx, fy, fz, fp = kernel_pair_field(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj,
                                                    mj, G)
                 other = lanes[k] != j  # a select, not a branch: the loop stays vectorised
@@ -162,6 +173,7 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
     biggest = 1
     for g in range(g0, g1):  # a leaf of coincident particles can exceed GROUP_SIZE
         biggest = max(biggest, groups[g, 1] - groups[g, 0])
+    biggest += LANES  # room for the padding lanes
     # coordinates and accumulators of one group, as separate arrays (see _sum_group)
     x, y, z, hh = np.empty(biggest), np.empty(biggest), np.empty(biggest), np.empty(biggest)
     ax, ay, az, ph = np.empty(biggest), np.empty(biggest), np.empty(biggest), np.empty(biggest)
