@@ -32,7 +32,7 @@ def _searches(pos, t, h, guess, k, period, spread, active):
 def _kept(pos, t, hp, h, guess, k, period, spread, active, chunks):
     n = pos.shape[0]
     kept = KeptPairs(n)
-    kept.kidx = np.empty(64, np.int64)  # far too small: the loop must grow it
+    kept.kidx = np.empty(64, np.int32)  # far too small: the loop must grow it
     kept.kd2 = np.empty(64)
     t.set_hmax(hp)
     d = np.zeros(n)

@@ -40,11 +40,12 @@ def block_bench(scene_name: str, levels: int, t_end: float | None, json_path: st
     def scene(lv: int, extra: tuple[str, ...] = ()):
         return load_scene(scene_name, base + list(extra) + [f"integrator.block_levels={lv}"])
 
-    # one step of the block scheme compiles its kernels (the global run's are a subset),
-    # with the kept-pair search for a subset, which that step may not reach
+    # one step of each compiles their kernels, with the searches for a subset of rows,
+    # which that step may not reach (parsph.tree.kept_pairs)
     from parsph.tree.kept_pairs import warm_kernels
 
-    measure.warm(lambda: (warm_kernels(), _run_to_end(scene(levels, ("run.max_steps=1",)), comm)))
+    measure.warm(lambda: (warm_kernels(), _run_to_end(scene(levels, ("run.max_steps=1",)), comm),
+                          _run_to_end(scene(0, ("run.max_steps=1",)), comm)))
     before = machine_rates()
     g, b = _run_to_end(scene(0), comm), _run_to_end(scene(levels), comm)
     machine = scored(before, machine_rates())

@@ -235,7 +235,8 @@ class KeptPairs:
     def __init__(self, n: int) -> None:
         self.kstart = np.empty(n, np.int64)
         self.kend = np.empty(n, np.int64)
-        self.kidx = np.empty(max(80 * n, 64), np.int64)
+        # 12 bytes a kept pair (rows of one rank fit 32 bits), about 60 pairs a particle
+        self.kidx = np.empty(max(64 * n, 64), np.int32)
         self.kd2 = np.empty(self.kidx.size)
         self.hp: np.ndarray | None = None  # the h of the own rows they were kept with
 
@@ -244,7 +245,7 @@ class KeptPairs:
         return self if self.kstart.size >= n else KeptPairs(n)
 
     def grow(self) -> None:
-        self.kidx = np.empty(2 * self.kidx.size, np.int64)
+        self.kidx = np.empty(2 * self.kidx.size, np.int32)
         self.kd2 = np.empty(self.kidx.size)
 
     def serves(self, h_own: np.ndarray) -> bool:
@@ -254,11 +255,14 @@ class KeptPairs:
 
 
 def warm_kernels() -> None:
-    """Compile the kernels above for all rows and for a subset (block time steps) on a
-    tiny set: whether a run keeps pairs depends on how its h moves, so a short warm-up
-    run may not reach every variant."""
+    """Compile the kernels above, and the plain searches they stand in for, for all
+    rows and for a subset (block time steps) on a tiny set: which of the two a run
+    takes depends on how its h moves, so a short warm-up run may not reach every
+    variant."""
     from parsph.tree.morton import morton_keys, sort_order
+    from parsph.tree.neighbour_lists import group_neighbour_lists
     from parsph.tree.octree import build_tree
+    from parsph.tree.search import group_kth_distance
 
     n = 80
     pos = np.random.default_rng(0).uniform(size=(n, 3))
@@ -277,3 +281,8 @@ def warm_kernels() -> None:
                           kept.kd2)
         lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
                         np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
+        group_kth_distance(pos, 0, n, 8, 2.1 * h, t.start, t.end, t.next, t.leaf, t.box_lo,
+                           t.box_hi, np.zeros(3), out, np.empty(n, np.int64), active)
+        group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
+                              t.box_hi, t.hmax, np.zeros(3), np.empty(n + 1, np.int64),
+                              np.empty(n * n, np.int64), np.empty(n, np.int64), active, 0.0)
