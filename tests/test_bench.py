@@ -209,6 +209,10 @@ def test_bench_history_keeps_the_rate_per_score(tmp_path):
     assert [dict(r, date="", commit="") for r in rows] == [dict(line, date="", commit="")] * 2
     tool.show(rows, str(tmp_path / "trend.png"))
     assert (tmp_path / "trend.png").stat().st_size > 1000
+    # a run with overrides is a series of its own, named by them
+    threaded = record(dict(result, sets=["run.threads=2"]), commit="abc1234")
+    assert threaded["sets"] == ["run.threads=2"] and "sets" not in line
+    assert tool.label(threaded) == "hydro_box run.threads=2" and tool.label(line) == "hydro_box"
     with pytest.raises(ParsphError):
         record({"case": "block"})
     path.write_text("{not json\n")

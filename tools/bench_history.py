@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from parsph.bench.history import append, read, record  # noqa: F401  (record: tests use it)
+from parsph.bench.history import append, label, read, record  # noqa: F401  (record: tests use it)
 from parsph.errors import ParsphError
 
 HISTORY = Path(__file__).resolve().parents[1] / "docs" / "bench" / "history.jsonl"
@@ -24,11 +24,12 @@ HISTORY = Path(__file__).resolve().parents[1] / "docs" / "bench" / "history.json
 
 def show(rows: list[dict], plot: str | None) -> None:
     """The history as a table, and (with ``plot``) updates/s per unit score against date."""
-    print(f"{'date':<17}{'commit':<10}{'case':<11}{'N':>9}{'ranks':>6}{'updates/s':>12}"
+    width = max([11] + [len(label(r)) + 1 for r in rows])
+    print(f"{'date':<17}{'commit':<10}{'case':<{width}}{'N':>9}{'ranks':>6}{'updates/s':>12}"
           f"{'score':>7}{'per score':>12}")
     for r in rows:
-        print(f"{r['date']:<17}{r['commit']:<10}{r['case']:<11}{r['particles']:>9}{r['ranks']:>6}"
-              f"{r['updates_per_second']:>12,}{r['machine_score']:>7.2f}"
+        print(f"{r['date']:<17}{r['commit']:<10}{label(r):<{width}}{r['particles']:>9}"
+              f"{r['ranks']:>6}{r['updates_per_second']:>12,}{r['machine_score']:>7.2f}"
               f"{r['updates_per_second_per_score']:>12,}")
     if plot and rows:
         import matplotlib
@@ -37,8 +38,8 @@ def show(rows: list[dict], plot: str | None) -> None:
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(7, 4))
-        for key in sorted({(r["case"], r["particles"], r["ranks"]) for r in rows}):
-            mine = [r for r in rows if (r["case"], r["particles"], r["ranks"]) == key]
+        for key in sorted({(label(r), r["particles"], r["ranks"]) for r in rows}):
+            mine = [r for r in rows if (label(r), r["particles"], r["ranks"]) == key]
             dates = [datetime.datetime.strptime(r["date"], "%Y-%m-%d %H:%M") for r in mine]
             ax.plot(dates, [r["updates_per_second_per_score"] for r in mine], "o-",
                     label=f"{key[0]} {key[1]:,}, {key[2]} rank(s)")

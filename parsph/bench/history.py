@@ -34,8 +34,9 @@ def record(result: dict, commit: str | None = None) -> dict:
                           "sizes, volume, scaling and snapshot benches are not kept here)")
     if commit is None:
         commit = commit_of(Path(__file__).resolve().parent)
+    sets = {"sets": result["sets"]} if result.get("sets") else {}
     return {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
-            "commit": commit, "case": result["case"],
+            "commit": commit, "case": result["case"], **sets,
             "particles": result["particles"], "ranks": result["ranks"],
             "updates_per_second": round(result["updates_per_second"]),
             "machine_score": round(result["machine_score"]["score"], 3),
@@ -69,3 +70,8 @@ def read(path: str | Path) -> list[dict]:
             except json.JSONDecodeError as e:
                 raise ParsphError(f"{path}, line {k}: not a history line ({e.msg})") from e
     return rows
+
+
+def label(row: dict) -> str:
+    """A history line's case with the overrides it ran with (a series of its own)."""
+    return " ".join([row["case"], *row.get("sets", ())])

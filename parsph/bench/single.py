@@ -45,6 +45,7 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
     if case not in CASES:
         raise SceneError(f"unknown bench case '{case}': one of {', '.join(CASES)}, snapshot")
     name, case_sets = CASES[case]
+    user_sets = tuple(sets or ())  # the run's own overrides: part of its name in the history
     n = n or DEFAULT_N[case]
     sets = case_sets + [f"initial.n={n}", "run.snapshots=false", "run.t_end=1e9",
                         f"run.max_steps={steps + 1}"] + (sets or [])
@@ -78,7 +79,8 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
     per_rank = {k: [r[k] for r in dom.allgather(mine)] for k in mine}
     cost = np.array(per_rank.pop("cost"), float)
     result = {
-        "case": case, "particles": n_total, "ranks": nranks, "steps": steps,
+        "case": case, "sets": list(user_sets), "particles": n_total, "ranks": nranks,
+        "steps": steps,
         "n_neigh": scene.n_neigh, "seconds_per_step": wall / steps,
         "updates_per_second": rate, "updates_per_second_per_rank": rate / nranks,
         "first_step_seconds_incl_compile": compile_s,
