@@ -274,7 +274,7 @@ class SPHDensity(Effect):
     def neighbours(self, ctx) -> None:
         h = ctx.store["h"]
         check_support(self.scene, ctx.period,
-                       self.support * ctx.domain.max(float(h[ctx.own].max(initial=0.0))))
+                      self.support * ctx.domain.max(float(h[ctx.own].max(initial=0.0))))
         ctx.nbr_off, ctx.nbr_idx = neighbour_lists(ctx, h, self.support, self.spread, ctx.active)
         ctx.pairs = ctx.nbr_idx.size
         # the load-balance weight of each own particle
