@@ -134,3 +134,17 @@ def test_a_run_with_kept_pairs_keeps_every_bit(name, sets_, searched, monkeypatc
     assert (used["searched"] > 0) == (searched > 0)
     for f in kept:
         assert np.array_equal(kept[f], plain[f]), f
+
+
+def test_keeping_gives_nan_for_a_nan_position_never_spins():
+    """As the plain search (test_tree): a NaN position ends that particle's search with
+    NaN and keeps no pair of it; every other particle gets its distance."""
+    pos, t = prepare(sets()["random"][:500])
+    pos[7] = np.nan
+    n = pos.shape[0]
+    hp = np.full(n, 0.05)
+    guess = np.full(n, 0.1)
+    d0, _, _ = _searches(pos, t, hp, guess, 20, np.zeros(3), 0.0, None)
+    d1, off, idx = _kept(pos, t, hp, hp, guess, 20, np.zeros(3), 0.0, None, 1)
+    assert np.isnan(d1[7]) and np.array_equal(np.delete(d0, 7), np.delete(d1, 7))
+    assert off[8] == off[7] and 7 not in idx
