@@ -25,8 +25,8 @@ from parsph.tree.groups import (GROUP_SIZE, LOOSE, RUN, any_active, candidate_di
                                 copy_coordinates, gather_candidates, group_box, groups_of_range,
                                 run_candidates)
 from parsph.tree.neighbour_lists import close_up
-from parsph.tree.search import _within, kth_neighbour_distance_guess
-from parsph.tree.selection import select_kth, select_near
+from parsph.tree.search import kth_of_row
+from parsph.tree.selection import select_near
 
 
 @njit(cache=True)
@@ -142,19 +142,13 @@ def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, start, end
                  box_lo, box_hi, period, buf, band, heap, flag) -> float:
     """The k-th distance of target i from its kept pairs kd2[m:m1], which hold every
     particle within guess_i: their (k+1)-th smallest distance (i itself is the first)
-    is exact when it lies inside guess_i; otherwise as the plain search (candidates
-    within rr, then a search of its own)."""
+    is exact when it lies inside guess_i; otherwise as the plain search."""
     g = guess[i - lo]
     v = select_near(kd2[m:m1], m1 - m, kk, g, band, heap) if m1 - m > kk else np.inf
     if v < g * g:
         return np.sqrt(v)
-    q = _within(d2, cand, nc, i, rr, buf, flag)
-    if q >= kk:
-        return np.sqrt(select_kth(buf, q, kk - 1, heap))
-    res = np.empty(1)
-    kth_neighbour_distance_guess(pos, np.array([i]), kk, guess[i - lo:i - lo + 1], start, end,
-                                 nxt, leaf, box_lo, box_hi, period, res)
-    return res[0]
+    return kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, box_lo,
+                      box_hi, period, buf, band, heap, flag)
 
 
 @njit(cache=True, inline="always")

@@ -195,8 +195,6 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     d2 = np.empty(cand.size)
     flag = np.empty(cand.size, np.int64)
     band = np.empty(cand.size)
-    one = np.empty(1, np.int64)
-    res = np.empty(1)
     glo = np.empty(3)
     ghi = np.empty(3)
     rlo = np.empty(3)
@@ -236,19 +234,27 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
                 if active is not None and not active[i - lo]:
                     continue
                 candidate_distances2(pos, i, ps, ns, period, d2)
-                m = _within(d2, cs, ns, i, guess[i - lo], buf, flag)
-                if m < kk and guess[i - lo] < rr:
-                    # every particle within rr of i is a candidate (i lies in the gathered
-                    # box): the largest guess settles most particles short of k
-                    m = _within(d2, cs, ns, i, rr, buf, flag)
-                if m >= kk:
-                    out[i - lo] = np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
-                else:
-                    one[0] = i
-                    kth_neighbour_distance_guess(pos, one, kk, guess[i - lo:i - lo + 1], start,
-                                                 end, nxt, leaf, box_lo, box_hi, period, res)
-                    out[i - lo] = res[0]
+                out[i - lo] = kth_of_row(pos, i, lo, kk, guess, d2, cs, ns, rr, start, end, nxt,
+                                         leaf, box_lo, box_hi, period, buf, band, heap, flag)
     return 0
+
+
+@njit(cache=True, inline="always")
+def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, box_lo, box_hi,
+               period, buf, band, heap, flag) -> float:
+    """The k-th distance of target i from the squared distances d2 to its nc candidates,
+    which hold every particle within rr of it: those within its own guess, else those
+    within rr, else (short of k even there) a search of its own."""
+    m = _within(d2, cand, nc, i, guess[i - lo], buf, flag)
+    if m < kk and guess[i - lo] < rr:
+        # the largest guess of the group (or run) settles most particles short of k
+        m = _within(d2, cand, nc, i, rr, buf, flag)
+    if m >= kk:
+        return np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
+    res = np.empty(1)  # rare: the outskirts of a set
+    kth_neighbour_distance_guess(pos, np.array([i]), kk, guess[i - lo:i - lo + 1], start, end,
+                                 nxt, leaf, box_lo, box_hi, period, res)
+    return res[0]
 
 
 @njit(cache=True, inline="always")
