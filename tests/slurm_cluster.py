@@ -54,7 +54,7 @@ class PrivateSlurm:
     # --- set-up -----------------------------------------------------------------
     def _write_config(self) -> Path:
         d = self.dir
-        for sub in ("munge", "state", "spool", "log"):
+        for sub in ("munge", "state", "spool", "log", "pmix"):
             (d / sub).mkdir(parents=True, exist_ok=True)
         os.chmod(d / "munge", 0o711)  # munged wants the socket's folder searchable
         key = d / "munge" / "munge.key"
@@ -95,6 +95,10 @@ SchedulerParameters=sched_min_interval=100000
 NodeName={self.host} NodeAddr=127.0.0.1 CPUs={NODE_CPUS} State=UNKNOWN
 PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 """)
+        # PMIx's per-step folders default to /tmp/spmix_appdir_<uid>_<job>.<step>; a step
+        # that is killed leaves its folder behind, and the next cluster's job of that
+        # number then fails to start ("File exists")
+        (d / "mpi.conf").write_text(f"PMIxCliTmpDirBase={d / 'pmix'}\n")
         self.env.update(SLURM_CONF=str(conf))
         for k in [k for k in self.env if k.startswith(("SLURM_", "SBATCH_", "SRUN_"))]:
             if k != "SLURM_CONF":

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from parsph.parallel import launch
 from slurm_cluster import PrivateSlurm, unavailable
 
 SCRIPT = ROOT / "jobs" / "slurm.sh"
@@ -32,10 +33,14 @@ SHORT = ["--set", "initial.n=12", "--set", "run.t_end=0.05", "--set", "run.log_e
 #: a run of many steps: its length is set for the speed of the machine (_calibrated)
 LONG = ["--set", "initial.n=12", "--set", "run.t_end=100", "--set", "run.log_every=10",
         "--set", "run.output_every=0"]
-#: seconds of stepping that cannot fit in the first two-minute job: Slurm sends
-#: --signal=B:USR1@30 up to 60 s early, so 30-90 s after the start
-RUN_SECONDS = 100.0
-DEADLINE = 600.0   # s for all the scenarios together
+#: seconds of stepping, timed on an idle machine, of the long chains. The first
+#: two-minute job is signalled 30-90 s after its start (--signal=B:USR1@30, sent up to
+#: 60 s early), and it shares the two cores with the scancel chain's two ranks, which
+#: run the same steps at the same time: so it steps at most half as fast as idle (five
+#: times slower, 33 against 6.3 ms a step, as measured here), and 45 idle seconds take
+#: more than the 90 s it may have. If it ever were not cut, _check_chains fails.
+RUN_SECONDS = 45.0
+DEADLINE = 900.0   # s for all the scenarios together (they take about 330 s here)
 
 
 @dataclass
@@ -72,11 +77,12 @@ def _reference(tmp: Path, name: str, sets: list[str]) -> subprocess.Popen:
 
 def _calibrated(tmp: Path) -> list[str]:
     """LONG with RUN_SECONDS of steps at today's speed of this machine, so that the first
-    two-minute job is always cut and the chain stays short."""
+    two-minute job is always cut and the chain stays short. The steps are timed on two
+    ranks, as the jobs run them: one rank takes other, faster paths (kept pairs, no
+    ghosts), so its step time would give a chain many times too long."""
     out = tmp / "calibrate"
-    r = subprocess.run([str(PARSPH), "run", "sedov", "--out", str(out), "--quiet",
-                        "--set", "run.max_steps=40"] + LONG, capture_output=True, text=True,
-                       timeout=300)
+    r = launch.run_ranks(2, [str(PARSPH), "run", "sedov", "--out", str(out), "--quiet",
+                             "--set", "run.max_steps=40"] + LONG, timeout=300)
     assert r.returncode == 0, r.stderr
     step_s = np.loadtxt(out / "timing.csv", delimiter=",", skiprows=1, usecols=3)[5:].mean()
     steps = int(np.clip(RUN_SECONDS / step_s, 200, 20000))
