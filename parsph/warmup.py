@@ -42,9 +42,10 @@ VARIANTS = [
 ]
 
 
-#: the two halves of VARIANTS that compile mostly different kernels, about 36 and 41 s
-#: cold (the gravity half starts with the Plummer variants, so the hydro half's grad-h
-#: Evrard, run last, finds the tree walks compiled)
+#: the two halves of VARIANTS: the hydro variants and the gravity variants (the gravity
+#: half starts with the Plummer variants, so the hydro half's grad-h Evrard, run last,
+#: finds the tree walks compiled). Both compile the searches and the density, so the
+#: two overlap: 80 and 70 s of compiling timed at once, 60 s of it the same kernels.
 PARTS = ([0, 1, 2, 3, 4, 5, 6, 10], [9, 11, 12, 7, 8])
 #: environment variables that mark a process as a rank of an MPI launcher
 LAUNCHER_MARKS = ("OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE")

@@ -6,6 +6,7 @@ searches them afresh."""
 import numpy as np
 import pytest
 
+from parsph.tree.groups import ALL_ROWS
 from parsph.tree.kept_pairs import (GROW, KeptPairs, group_kth_keeping,
                                     group_kth_keeping_threaded, lists_from_kept,
                                     lists_from_kept_threaded)
@@ -66,7 +67,7 @@ def test_kept_pairs_give_the_bits_of_both_searches(kind, periodic, spread, some_
     # new h from 10% smaller to just under the kept reach; guesses too small for some
     h = hp * rng.uniform(0.9, 1.039, n)
     guess = 2.1 * hp * rng.choice([0.5, 1.0, 1.0, 1.0], n)
-    active = (rng.uniform(size=n) < 0.3).astype(np.uint8) if some_active else None
+    active = (rng.uniform(size=n) < 0.3).astype(np.uint8) if some_active else ALL_ROWS
     # k = 3: most groups gather more than LOOSE * k candidates and serve runs of rows
     for k in (3, 20):
         d0, off0, idx0 = _searches(pos, t, h, guess, k, period, spread, active)
@@ -144,7 +145,7 @@ def test_keeping_gives_nan_for_a_nan_position_never_spins():
     n = pos.shape[0]
     hp = np.full(n, 0.05)
     guess = np.full(n, 0.1)
-    d0, _, _ = _searches(pos, t, hp, guess, 20, np.zeros(3), 0.0, None)
-    d1, off, idx = _kept(pos, t, hp, hp, guess, 20, np.zeros(3), 0.0, None, 1)
+    d0, _, _ = _searches(pos, t, hp, guess, 20, np.zeros(3), 0.0, ALL_ROWS)
+    d1, off, idx = _kept(pos, t, hp, hp, guess, 20, np.zeros(3), 0.0, ALL_ROWS, 1)
     assert np.isnan(d1[7]) and np.array_equal(np.delete(d0, 7), np.delete(d1, 7))
     assert off[8] == off[7] and 7 not in idx

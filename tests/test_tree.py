@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from parsph.tree import build_tree, morton_keys, sort_order
+from parsph.tree.groups import ALL_ROWS
 from parsph.tree.search import (group_kth_distance, group_neighbour_lists,
                                 kth_neighbour_distance, select_kth)
 
@@ -83,7 +84,7 @@ def test_exact_kth_neighbour(kind, periodic, k):
         d2 = np.empty(n)
         assert group_kth_distance(pos, 0, n, k, scale * d, t.start, t.end, t.next, t.leaf,
                                   t.box_lo, t.box_hi, period, d2, np.empty(20000, np.int64),
-                                  None) == 0
+                                  ALL_ROWS) == 0
         assert np.array_equal(d2, d)
 
 
@@ -108,7 +109,7 @@ def test_neighbour_lists_complete_and_reciprocal(kind):
     off = np.empty(n + 1, np.int64)
     idx = np.empty(n * n, np.int64)
     m = group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
-                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64), None)
+                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64), ALL_ROWS)
     assert m > 0
     dist = brute_dist(pos, np.zeros(3))
     want = dist < (h[:, None] + h[None, :])
@@ -155,12 +156,12 @@ def test_threaded_searches_equal_serial(kind):
     off1 = np.empty(n + 1, np.int64)
     idx1 = np.empty(n * n, np.int64)
     m1 = group_neighbour_lists(pos, h, 0, n, 2.0, *args, off1, idx1, np.empty(n, np.int64),
-                               None)
+                               ALL_ROWS)
     off2 = np.empty(n + 1, np.int64)
     idx2 = np.empty(m1 // 4, np.int64)  # far too small: the loop below must grow it
     grown = 0
     while (m2 := group_neighbour_lists_threaded(16, pos, h, 0, n, 2.0, *args, off2, idx2,
-                                                np.empty(n, np.int64), None)) == -1:
+                                                np.empty(n, np.int64), ALL_ROWS)) == -1:
         idx2 = np.empty(2 * idx2.size, np.int64)
         grown += 1
     assert grown >= 2 and m2 == m1
@@ -169,9 +170,9 @@ def test_threaded_searches_equal_serial(kind):
     d1, d2 = np.empty(n), np.empty(n)
     kargs = (t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, np.zeros(3))
     assert group_kth_distance(pos, 0, n, 20, guess, *kargs, d1, np.empty(n, np.int64),
-                              None) == 0
+                              ALL_ROWS) == 0
     assert group_kth_distance_threaded(16, pos, 0, n, 20, guess, *kargs, d2,
-                                       np.empty(n, np.int64), None) == 0
+                                       np.empty(n, np.int64), ALL_ROWS) == 0
     assert np.array_equal(d1, d2)
 
 
@@ -186,6 +187,6 @@ def test_kth_search_gives_nan_for_a_nan_position_never_spins():
     d = np.empty(n)
     assert group_kth_distance(pos, 0, n, 20, np.full(n, 0.1), t.start, t.end, t.next, t.leaf,
                               t.box_lo, t.box_hi, np.zeros(3), d, np.empty(20000, np.int64),
-                              None) == 0
+                              ALL_ROWS) == 0
     assert np.isnan(d[7])
     assert np.isfinite(np.delete(d, 7)).all()

@@ -35,7 +35,7 @@ class NeighbourMinima:
         if self.lists is None:
             return self._group_min(store, values)
         ctx, work = self.ctx, self.work
-        ctx.active = ctx.active_mask = None
+        ctx.set_active(None, 0)
         work.set_force_time(store["vel"], store["u"] if "u" in store else None)
         work.leave(store, ctx)
         if ctx.distributed:

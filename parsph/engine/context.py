@@ -12,6 +12,7 @@ import numpy as np
 
 from parsph.parallel import Domain
 from parsph.particles import ParticleStore
+from parsph.tree.groups import ALL_ROWS
 
 #: runs of work per numba thread in a threaded kernel
 THREAD_CHUNKS = 8
@@ -67,7 +68,8 @@ class ForceContext:
     kept_pause: int = 0  # evaluations left without keeping, after one whose h grew too much
     #: block time steps: the own rows (0-based) this evaluation updates, or None for all
     active: np.ndarray | None = None
-    active_mask: np.ndarray | None = None  # the same as a uint8 flag per own row
+    # the same as a uint8 flag per own row (ALL_ROWS: all)
+    active_mask: np.ndarray = field(default_factory=lambda: ALL_ROWS)
     _compact: dict = field(default_factory=dict)
 
     @property
@@ -87,7 +89,7 @@ class ForceContext:
     def set_active(self, active: np.ndarray | None, n_own: int) -> None:
         """The own rows the next evaluation updates (None: all of them)."""
         self.active = active
-        self.active_mask = None
+        self.active_mask = ALL_ROWS
         if active is not None:
             self.active_mask = np.zeros(n_own, np.uint8)
             self.active_mask[active] = 1

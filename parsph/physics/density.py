@@ -30,89 +30,21 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.effects import Effect
-from parsph.kernels import CUBIC, GAUSS_CUT, cubic_w_dwdh, kernel_dw, kernel_dwdh, kernel_w
-from parsph.physics.gravity_laws import softened
+from parsph.physics.density_terms import (corrected_gradient, kernel_terms, velocity_terms,
+                                          zeta_sum)
 from parsph.physics.neighbours import check_support, neighbour_lists
-from parsph.tree.octree import min_image, pair_offset
+from parsph.tree.groups import ZERO
 
 #: grad-h Omega's floor: it reaches 0 only where a particle's own term is all its
 #: density (a lone particle, a set smaller than the neighbour number)
 OMEGA_MIN = 0.05
 
 
-@njit(cache=True, inline="always")
-def _corrected_gradient(b, m, dim, rho, inv, out):
-    """out = b m^-1 on the first ``dim`` axes: the gradient that is exact for a linear
-    field. m is close to -rho * identity; where it is nearly singular (too few or
-    coplanar neighbours) out falls back to the plain SPH gradient -b / rho.
-    inv: 3x3 scratch."""
-    out[:, :] = 0.0
-    if dim == 1:
-        det = m[0, 0]
-    elif dim == 2:
-        det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-    else:
-        det = (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
-               - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
-               + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
-    if not abs(det) > 1e-3 * rho ** dim:
-        for a in range(dim):
-            for c in range(dim):
-                out[a, c] = -b[a, c] / rho
-        return
-    if dim == 1:
-        inv[0, 0] = 1.0 / det
-    elif dim == 2:
-        inv[0, 0], inv[0, 1] = m[1, 1] / det, -m[0, 1] / det
-        inv[1, 0], inv[1, 1] = -m[1, 0] / det, m[0, 0] / det
-    else:
-        for a in range(3):
-            a1, a2 = (a + 1) % 3, (a + 2) % 3
-            for c in range(3):
-                c1, c2 = (c + 1) % 3, (c + 2) % 3
-                inv[c, a] = (m[a1, c1] * m[a2, c2] - m[a1, c2] * m[a2, c1]) / det
-    for a in range(dim):
-        for c in range(dim):
-            acc = 0.0
-            for d in range(dim):
-                acc += b[a, d] * inv[d, c]
-            out[a, c] = acc
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _kernel_terms(pos, i, h_i, nx, ny, nz, nh, nm, nk, period, dim, norm, kernel, gradh, w, wh):
-    """w[k] = m_j W(r_ij, h) and (grad-h) wh[k] = m_j dW/dh(r_ij, h) for the neighbours
-    at nx, ny, nz (their h and m in nh, nm), h = h_ij or (grad-h) h_i: the operations
-    of the pair loop (the same bits) on unit-stride rows, one loop per case without
-    branches, so that they run in vector lanes."""
-    x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
-    p0, p1, p2 = period[0], period[1], period[2]
-    if kernel == CUBIC and not gradh:
-        for k in range(nk):
-            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
-            w[k] = nm[k] * cubic_w_dwdh(r, 0.5 * (h_i + nh[k]), dim, norm)[0]
-    elif kernel == CUBIC:
-        for k in range(nk):
-            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
-            wk, whk = cubic_w_dwdh(r, h_i, dim, norm)
-            w[k] = nm[k] * wk
-            wh[k] = nm[k] * whk
-    else:
-        for k in range(nk):
-            r = math.sqrt(_dist2(x0 - nx[k], x1 - ny[k], x2 - nz[k], p0, p1, p2))
-            hk = h_i if gradh else 0.5 * (h_i + nh[k])
-            w[k] = nm[k] * kernel_w(r, hk, dim, norm, kernel)
-            if gradh:
-                wh[k] = nm[k] * kernel_dwdh(r, hk, dim, norm, kernel)
-
-
-@njit(cache=True, inline="always")
-def _dist2(dx, dy, dz, p0, p1, p2) -> float:
-    """The squared minimum-image length of (dx, dy, dz): pair_offset's operations."""
-    dx = min_image(dx, p0)
-    dy = min_image(dy, p1)
-    dz = min_image(dz, p2)
-    return dx * dx + dy * dy + dz * dz
+#: the stand-in for an output a scene does not ask for: an empty array of the output's
+#: rank, so that density_sum has one type signature and compiles once
+NO_FIELD = np.zeros(0)
+NO_GRADIENT = np.zeros((0, 3, 3))
+NO_VELOCITY = np.zeros((0, 3))
 
 
 # error_model numpy: the softening law's unused branch divides by zero at r = 0 (self term)
@@ -121,14 +53,14 @@ def density_sum(targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
                 gradv, omega, zeta, soft, gscale, G):
     """rho[t] for particle targets[t], summed along its neighbour list (canonical order).
 
-    ``vel`` None: density only (the velocity terms are compiled out). Otherwise
-    divv, curlv (None or outputs) get div v and |curl v|, and gradv (None or an
-    (n, 3, 3) output) the corrected gradient d v_a / d x_b. ``omega`` None: the
-    pair-mean h_ij; an output: grad-h sums with h_i, and Omega_i. ``zeta`` (None or an
-    output, grad-h only): G zeta_i / (2 Omega_i) of the softening law ``soft`` with the
-    gravitational h_ij = gscale (h_i + h_j) / 2."""
-    _density_sum_range(0, targets.size, targets, off, idx, pos, mass, h, period, dim, norm, kernel,
-                       vel, rho, divv, curlv, gradv, omega, zeta, soft, gscale, G)
+    The optional parts run for the arrays that are not empty (NO_VELOCITY, NO_FIELD,
+    NO_GRADIENT). ``vel`` empty: density only. Otherwise divv, curlv get div v and
+    |curl v|, and gradv (an (n, 3, 3) output) the corrected gradient d v_a / d x_b.
+    ``omega`` empty: the pair-mean h_ij; an output: grad-h sums with h_i, and Omega_i.
+    ``zeta`` (grad-h only): G zeta_i / (2 Omega_i) of the softening law ``soft`` with
+    the gravitational h_ij = gscale (h_i + h_j) / 2."""
+    _density_sum_range(ZERO, targets.size, targets, off, idx, pos, mass, h, period, dim, norm,
+                       kernel, vel, rho, divv, curlv, gradv, omega, zeta, soft, gscale, G)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -144,13 +76,9 @@ def density_sum_threaded(chunks, targets, off, idx, pos, mass, h, period, dim, n
 
 
 @njit(cache=True, error_model="numpy")
-def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho,
-                       divv, curlv, gradv, omega, zeta, soft, gscale, G):
+def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
+                       rho, divv, curlv, gradv, omega, zeta, soft, gscale, G):
     """The loop of :func:`density_sum` over targets[t0:t1] (scratch arrays of its own)."""
-    b = np.zeros((3, 3))
-    m = np.zeros((3, 3))
-    inv = np.zeros((3, 3))
-    sreach = 2.0 if kernel == CUBIC else GAUSS_CUT  # the softening's reach in h_ij
     cap = 0
     for t in range(t0, t1):
         cap = max(cap, off[t + 1] - off[t])
@@ -158,73 +86,52 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
     # one 2-d array defeat the vectoriser)
     nx, ny, nz, nh, nm = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
     w = np.empty(cap)  # m_j W_ij
-    wh = np.empty(cap if omega is not None else 0)  # m_j dW/dh_i
+    gradh = omega.size > 0
+    wh = np.empty(cap if gradh else 0)  # m_j dW/dh_i
     for t in range(t0, t1):
         i = targets[t]
         a, nk = off[t], off[t + 1] - off[t]
         for k in range(nk):
             j = idx[a + k]
             nx[k], ny[k], nz[k], nh[k], nm[k] = pos[j, 0], pos[j, 1], pos[j, 2], h[j], mass[j]
-        _kernel_terms(pos, i, h[i], nx, ny, nz, nh, nm, nk, period, dim, norm, kernel,
-                      omega is not None, w, wh)
-        s = 0.0
-        dsh = 0.0  # grad-h: sum m_j dW/dh_i
-        for k in range(nk):  # in list order: the canonical sums
-            s += w[k]
-        if omega is not None:
-            for k in range(nk):
-                dsh += wh[k]
-        dv = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        zs = 0.0  # grad-h gravity: -sum m_j dphi/dh_ij
-        if gradv is not None:
-            b[:, :] = 0.0
-            m[:, :] = 0.0
-        for n in range(off[t], off[t + 1] if zeta is not None or vel is not None else 0):
-            j = idx[n]
-            dx, dy, dz = pair_offset(pos, i, j, period)
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            hij = 0.5 * (h[i] + h[j])
-            hk = hij if omega is None else h[i]
-            # the potential has no self term, and beyond the softening dphi/dh = 0
-            if zeta is not None and j != i and r < sreach * hij:
-                # dphi/dh = -(phi + r dphi/dr) / h for any law phi = g(r/h) / h
-                fr, ph = softened(r, gscale * hij, soft, 0.0)
-                zs += mass[j] * (ph + r * r * fr) / hij
-            if vel is not None:
-                if r > 0.0:
-                    g = mass[j] * kernel_dw(r, hk, dim, norm, kernel) / r
-                    vx = vel[i, 0] - vel[j, 0]
-                    vy = vel[i, 1] - vel[j, 1]
-                    vz = vel[i, 2] - vel[j, 2]
-                    dv -= g * (vx * dx + vy * dy + vz * dz)
-                    cx += g * (vy * dz - vz * dy)
-                    cy += g * (vz * dx - vx * dz)
-                    cz += g * (vx * dy - vy * dx)
-                    if gradv is not None:
-                        # b = sum g v_ij (x) x_ij, m = sum g x_ij (x) x_ij: the signs of
-                        # B and M above cancel in B M^-1
-                        d = (dx, dy, dz)
-                        v = (vx, vy, vz)
-                        for a in range(3):
-                            for c in range(3):
-                                b[a, c] += g * v[a] * d[c]
-                                m[a, c] += g * d[a] * d[c]
+        s, dsh = kernel_terms(pos, i, h[i], nx, ny, nz, nh, nm, nk, period, dim, norm, kernel,
+                              gradh, w, wh)
         rho[t] = s
-        om = 1.0
-        if omega is not None:
+        if gradh:
             om = max(1.0 + h[i] * dsh / (dim * s), OMEGA_MIN)
             omega[t] = om
-        if zeta is not None:
+    if zeta.size > 0 or vel.size > 0:
+        _optional_terms(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
+                        rho, divv, curlv, gradv, omega, zeta, soft, gscale, G)
+
+
+@njit(cache=True, error_model="numpy")
+def _optional_terms(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel, rho,
+                    divv, curlv, gradv, omega, zeta, soft, gscale, G):
+    """The softening term and the velocity terms of the targets t0..t1-1, after their
+    density: a function of its own, so that the density loop stays a tight loop."""
+    gradh, with_zeta, with_vel = omega.size > 0, zeta.size > 0, vel.size > 0
+    with_divv, with_curlv, with_gradv = divv.size > 0, curlv.size > 0, gradv.size > 0
+    b = np.zeros((3, 3))
+    m = np.zeros((3, 3))
+    inv = np.zeros((3, 3))
+    for t in range(t0, t1):
+        i = targets[t]
+        a, nk = off[t], off[t + 1] - off[t]
+        s = rho[t]
+        om = omega[t] if gradh else 1.0
+        if with_zeta:
+            zs = zeta_sum(a, a + nk, idx, i, pos, mass, h, period, kernel, soft, gscale)
             zeta[t] = 0.5 * G * h[i] * zs / (dim * s * om)
-        if divv is not None:
-            divv[t] = dv / (s * om)
-        if curlv is not None:
-            curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / (s * om)
-        if gradv is not None:
-            _corrected_gradient(b, m, dim, s, inv, gradv[t])
+        if with_vel:
+            dv, cx, cy, cz = velocity_terms(a, a + nk, idx, i, pos, vel, mass, h, period, dim,
+                                            norm, kernel, gradh, with_gradv, b, m)
+            if with_divv:
+                divv[t] = dv / (s * om)
+            if with_curlv:
+                curlv[t] = math.sqrt(cx * cx + cy * cy + cz * cz) / (s * om)
+            if with_gradv:
+                corrected_gradient(b, m, dim, s, inv, gradv[t])
 
 
 class SPHDensity(Effect):
@@ -282,12 +189,12 @@ class SPHDensity(Effect):
 
     def density(self, ctx) -> None:
         s = ctx.store
-        vel = ctx.vel if self.divcurl or self.gradient else None
-        divv = ctx.out("divv") if self.divcurl else None
-        curlv = ctx.out("curlv") if self.divcurl else None
-        gradv = ctx.out("gradv") if self.gradient else None
-        omega = ctx.out("omega") if self.gradh else None
-        zeta = ctx.out("zeta") if self.soft else None
+        vel = ctx.vel if self.divcurl or self.gradient else NO_VELOCITY
+        divv = ctx.out("divv") if self.divcurl else NO_FIELD
+        curlv = ctx.out("curlv") if self.divcurl else NO_FIELD
+        gradv = ctx.out("gradv") if self.gradient else NO_GRADIENT
+        omega = ctx.out("omega") if self.gradh else NO_FIELD
+        zeta = ctx.out("zeta") if self.soft else NO_FIELD
         soft, gscale, G = self.soft or (0, 1.0, 0.0)
         ctx.run_kernel(density_sum, density_sum_threaded, ctx.targets, ctx.nbr_off, ctx.nbr_idx,
                        s["pos"], s["mass"], s["h"], ctx.period, self.scene.domain.dim, self.norm,

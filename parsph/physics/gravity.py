@@ -97,7 +97,7 @@ class SelfGravity(Effect):
                                                      self.kernel_softening))
         n = pos.shape[0]
         groups = t.groups
-        if ctx.active_mask is not None:  # block steps: walk only groups with active particles
+        if ctx.active_mask.size:  # block steps: walk only groups with active particles
             c = np.concatenate(([0], np.cumsum(ctx.active_mask)))
             groups = np.ascontiguousarray(groups[c[groups[:, 1]] > c[groups[:, 0]]])
         acc = np.zeros((t.pos.shape[0], 3))

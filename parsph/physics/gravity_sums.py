@@ -16,6 +16,7 @@ from numba import njit, prange
 
 from parsph.physics.gravity_laws import (GAUSS_KERNEL, KERNEL, PLUMMER, kernel_pair_field,
                                          multipole_field, pair_field)
+from parsph.tree.groups import ZERO, row_on
 from parsph.tree.octree import box_dist2, boxes_dist2
 
 GEOMETRIC, RELATIVE = 0, 1
@@ -137,7 +138,7 @@ def tree_gravity(pos, mass, hg, groups, start, end, nxt, leaf, pruned, hbox_lo, 
     particle of the group meets the criterion at least as strictly as it would
     alone. The walk yields an interaction list (accepted nodes, then particles
     of opened leaves, in walk order) that each particle of the group sums."""
-    return _walk_range(0, groups.shape[0], pos, mass, hg, groups, start, end, nxt, leaf, pruned,
+    return _walk_range(ZERO, groups.shape[0], pos, mass, hg, groups, start, end, nxt, leaf, pruned,
                        hbox_lo, hbox_hi, M, com, Q, size, theta, criterion, alpha, aold,
                        quadrupole, soft, eps, G, acc, phi, inter, active)
 
@@ -183,10 +184,11 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
     lanes = np.empty(biggest, np.int64)
     for g in range(g0, g1):
         # the group's particles to sum for: all, or (block steps) the active ones,
-        # whose box alone sets the walk
-        ng = 0
+        # whose box alone sets the walk. (Counters passed to _sum_group start as int64:
+        # a literal 0 has numba compile it a second time, for the type Literal[int](0).)
+        ng = np.int64(0)
         for i in range(groups[g, 0], groups[g, 1]):
-            if active is None or active[i]:
+            if row_on(active, i):
                 lanes[ng] = i
                 ng += 1
         amin = np.inf
@@ -204,7 +206,7 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
         # with no kernel softening the h-boxes are the plain boxes: no overlap reach
         reach = hgroup if soft == KERNEL or soft == GAUSS_KERNEL else 0.0
         nnod = 0
-        npart = 0
+        npart = np.int64(0)
         node = 0
         while node < nn:
             # :func:`accepts` with its tests in line (a call of it per visited node

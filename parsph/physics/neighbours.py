@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from parsph.tree.groups import ALL_ROWS
+
 #: evaluations without kept pairs after one whose h grew past their reach
 KEEP_PAUSE = 8
 
@@ -19,7 +21,7 @@ def neighbour_lists(ctx, h: np.ndarray, support: float, spread: float,
 
     s, tree = ctx.store, ctx.tree
     lo, hi = ctx.lo, ctx.hi
-    mask = None
+    mask = ALL_ROWS
     if rows is not None:
         mask = np.zeros(hi - lo, np.uint8)
         mask[rows] = 1

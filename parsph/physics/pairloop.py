@@ -49,12 +49,13 @@ import math
 from numba import njit, prange
 
 from parsph.kernels import kernel_dw
+from parsph.tree.groups import ZERO
 from parsph.tree.octree import pair_offset
 {imports}
 
 @njit(cache=True, error_model="numpy")
 def pair_loop(ARGS):
-    pair_loop_range(0, targets.size, ARGS)
+    pair_loop_range(ZERO, targets.size, ARGS)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

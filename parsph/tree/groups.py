@@ -15,6 +15,14 @@ from parsph.tree.octree import min_image, span_box_dist2
 
 #: particles per walk group, of the neighbour walks and of the gravity walks alike
 GROUP_SIZE = 64
+#: the row flags that mean "every row" (no block-step subset): an empty array, so that
+#: the searches take one array type and compile once for both cases (do not write to it)
+ALL_ROWS = np.zeros(0, np.uint8)
+#: the first index of a whole-range call: numba types it int64, where a literal 0 would
+#: be Literal[int](0) and compile the range kernel a second time for the threaded callers
+ZERO = np.int64(0)
+#: the same for a flag (a literal True or False is a type of its own)
+YES, NO = np.bool_(True), np.bool_(False)
 
 
 @njit(cache=True)
@@ -46,9 +54,13 @@ def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
     return np.column_stack([np.maximum(start[g], lo), np.minimum(end[g], hi)])
 
 
-@njit(cache=True, inline="always")
+# gather_candidates, group_box, copy_coordinates and run_candidates run once per group
+# or run of rows: they are called, not inlined (numba's inline="always" copied each
+# into every search kernel: the kept-pair search compiled in 8.4 s instead of 3.4 s,
+# and ran no faster).
+@njit(cache=True)
 def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi,
-                      period, cand, spread=0.0, either=False):
+                      period, cand, spread, either):
     """Indices of the particles of every leaf whose box comes within
     rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the box glo..ghi (a
     group's node box, or the box of its active particles; spread 1:
@@ -75,9 +87,9 @@ def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def group_box(pos, weight, wlo, active, a, b, lo, glo, ghi) -> float:
-    """The box glo..ghi of rows a..b-1 flagged in ``active[i - lo]`` (all when None),
+    """The box glo..ghi of rows a..b-1 flagged in ``active[i - lo]`` (all: ALL_ROWS),
     and the largest ``weight[i - wlo]`` among them. With block time steps a group is
     often only partly active: its active particles' box gathers fewer candidates than
     the node's box, and the same ones within reach of them (the same lists and bits).
@@ -87,7 +99,7 @@ def group_box(pos, weight, wlo, active, a, b, lo, glo, ghi) -> float:
         glo[k] = np.inf
         ghi[k] = -np.inf
     for i in range(a, b):
-        if active is None or active[i - lo]:
+        if row_on(active, i - lo):
             wmax = max(wmax, weight[i - wlo])
             for k in range(3):
                 glo[k] = min(glo[k], pos[i, k])
@@ -95,7 +107,7 @@ def group_box(pos, weight, wlo, active, a, b, lo, glo, ghi) -> float:
     return wmax
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def copy_coordinates(pos, cand, nc, cpos):
     """cpos[k, c] = pos[cand[c], k]: the group's candidates as contiguous rows, so that
     the distance loop below runs on unit-stride arrays."""
@@ -113,7 +125,7 @@ LOOSE = 10
 RUN = 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, period, flag, rcand,
                    rcpos, rch) -> int:
     """The candidates c of a group's gather (coordinates cpos, h ch) that come within
@@ -157,7 +169,16 @@ def candidate_distances2(pos, i, cpos, nc, period, d2):
 
 
 @njit(cache=True, inline="always")
-def any_active(active, a, b):
+def row_on(active, k) -> bool:
+    """Whether row k is flagged (every row is when ``active`` is ALL_ROWS)."""
+    return active.size == 0 or active[k] != 0
+
+
+@njit(cache=True, inline="always")
+def any_active(active, a, b) -> bool:
+    """Whether any row of a..b-1 is flagged (see :func:`row_on`)."""
+    if active.size == 0:
+        return True
     for i in range(a, b):
         if active[i]:
             return True

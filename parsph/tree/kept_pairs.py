@@ -21,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import (GROUP_SIZE, LOOSE, RUN, any_active, candidate_distances2,
-                                copy_coordinates, gather_candidates, group_box, groups_of_range,
-                                run_candidates)
+from parsph.tree.groups import (ALL_ROWS, GROUP_SIZE, LOOSE, RUN, ZERO, any_active,
+                                candidate_distances2, copy_coordinates, gather_candidates,
+                                group_box, groups_of_range, row_on, run_candidates, YES)
 from parsph.tree.neighbour_lists import close_up
 from parsph.tree.search import kth_of_row
 from parsph.tree.selection import select_near
@@ -39,9 +39,9 @@ def group_kth_keeping(pos, hp, lo, hi, k, guess, half, grow, spread, start, end,
     if k > pos.shape[0] - 1 or k <= 0:
         return -3  # degenerate: the caller takes the plain search
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
-    return _keep_of_groups(groups, 0, groups.size, pos, hp, lo, hi, k, guess, half * grow, spread,
-                           start, end, nxt, leaf, box_lo, box_hi, hmax, period, out, cand, active,
-                           kstart, kend, kidx, kd2, 0, kidx.size)
+    return _keep_of_groups(groups, ZERO, groups.size, pos, hp, lo, hi, k, guess, half * grow,
+                           spread, start, end, nxt, leaf, box_lo, box_hi, hmax, period, out, cand,
+                           active, kstart, kend, kidx, kd2, ZERO, kidx.size)
 
 
 @njit(cache=True, parallel=True)
@@ -97,14 +97,14 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
         for i in range(a, b):
             kstart[i - lo] = m
             kend[i - lo] = m
-        if active is not None and not any_active(active, a - lo, b - lo):
+        if not any_active(active, a - lo, b - lo):
             continue
         hg = group_box(pos, hp, 0, active, a, b, lo, glo, ghi)
         rg = group_box(pos, guess, lo, active, a, b, lo, glo, ghi)
         # every particle within rg of the group (the k-th search) and within the kept
         # pair reach of one of its targets
         nc = gather_candidates(glo, ghi, rg, coef, hg, hmax, start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand, spread, True)
+                               box_hi, period, cand, spread, YES)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -123,7 +123,7 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
                                     flag, rcand, rcpos, rch)
                 cs, ps, hs = rcand, rcpos, rch
             for i in range(r0, r1):
-                if active is not None and not active[i - lo]:
+                if not row_on(active, i - lo):
                     continue
                 candidate_distances2(pos, i, ps, ns, period, d2)
                 if m + ns > cap:
@@ -171,8 +171,8 @@ def lists_from_kept(h, lo, hi, half, spread, kstart, kend, kidx, kd2, off, idx, 
     """The neighbour lists of :func:`parsph.tree.neighbour_lists.group_neighbour_lists`
     (r_ij < half (h_i + h_j + spread |h_i - h_j|), self included) from the kept pairs.
     Returns the entry count, or -1 if ``idx`` is full."""
-    m = _filter(h, lo, 0, hi - lo, half, spread, kstart, kend, kidx, kd2, off, idx, active, 0,
-                idx.size)
+    m = _filter(h, lo, ZERO, hi - lo, half, spread, kstart, kend, kidx, kd2, off, idx, active,
+                ZERO, idx.size)
     if m >= 0:
         off[hi - lo] = m
     return m
@@ -202,7 +202,7 @@ def _filter(h, lo, r0, r1, half, spread, kstart, kend, kidx, kd2, off, idx, acti
     """The lists of rows r0..r1-1 (lo + row: the store row), appended to idx[m:cap]."""
     for r in range(r0, r1):
         off[r] = m
-        if active is not None and not active[r]:
+        if not row_on(active, r):
             continue
         a, b = kstart[r], kend[r]
         if m + b - a > cap:
@@ -249,10 +249,10 @@ class KeptPairs:
 
 
 def warm_kernels() -> None:
-    """Compile the kernels above, and the plain searches they stand in for, for all
-    rows and for a subset (block time steps) on a tiny set: which of the two a run
-    takes depends on how its h moves, so a short warm-up run may not reach every
-    variant."""
+    """Compile the kernels above, and the plain searches they stand in for, on a tiny
+    set: which of the two a run takes depends on how its h moves, so a short warm-up
+    run may not reach every kernel. (All rows and a block-step subset share one
+    compiled kernel: the flags are ALL_ROWS or an array of the same type.)"""
     from parsph.tree.morton import morton_keys, sort_order
     from parsph.tree.neighbour_lists import group_neighbour_lists
     from parsph.tree.octree import build_tree
@@ -266,17 +266,17 @@ def warm_kernels() -> None:
     t = build_tree(keys[order], pos, 8)
     h = np.full(n, 0.15)
     t.set_hmax(h)
-    for active in (None, np.ones(n, np.uint8)):
-        kept = KeptPairs(n)
-        out = np.empty(n)
-        group_kth_keeping(pos, h, 0, n, 8, 2.1 * h, 1.0, GROW, 0.0, t.start, t.end, t.next,
-                          t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3), out,
-                          np.empty(n, np.int64), active, kept.kstart, kept.kend, kept.kidx,
-                          kept.kd2)
-        lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
-                        np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
-        group_kth_distance(pos, 0, n, 8, 2.1 * h, t.start, t.end, t.next, t.leaf, t.box_lo,
-                           t.box_hi, np.zeros(3), out, np.empty(n, np.int64), active)
-        group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
-                              t.box_hi, t.hmax, np.zeros(3), np.empty(n + 1, np.int64),
-                              np.empty(n * n, np.int64), np.empty(n, np.int64), active, 0.0)
+    active = ALL_ROWS
+    kept = KeptPairs(n)
+    out = np.empty(n)
+    group_kth_keeping(pos, h, 0, n, 8, 2.1 * h, 1.0, GROW, 0.0, t.start, t.end, t.next,
+                      t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3), out,
+                      np.empty(n, np.int64), active, kept.kstart, kept.kend, kept.kidx,
+                      kept.kd2)
+    lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
+                    np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
+    group_kth_distance(pos, 0, n, 8, 2.1 * h, t.start, t.end, t.next, t.leaf, t.box_lo,
+                       t.box_hi, np.zeros(3), out, np.empty(n, np.int64), active)
+    group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
+                          t.box_hi, t.hmax, np.zeros(3), np.empty(n + 1, np.int64),
+                          np.empty(n * n, np.int64), np.empty(n, np.int64), active, 0.0)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import (GROUP_SIZE, any_active, candidate_distances2, copy_coordinates,
-                                gather_candidates, group_box, groups_of_range)
+from parsph.tree.groups import (GROUP_SIZE, NO, ZERO, any_active, candidate_distances2,
+                                copy_coordinates, gather_candidates, group_box, groups_of_range,
+                                row_on)
 
 @njit(cache=True)
 def compact_lists(off, idx, rows):
@@ -41,9 +42,9 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
     and calls again). active: None, or a flag per target: groups without a flagged target
     get empty lists (block time steps)."""
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
-    m = _lists_of_groups(groups, 0, groups.size, pos, h, lo, hi, 0.5 * support, start, end, nxt,
-                         leaf, box_lo, box_hi, hmax, period, off, idx, 0, idx.size, cand, active,
-                         spread)
+    m = _lists_of_groups(groups, ZERO, groups.size, pos, h, lo, hi, 0.5 * support, start, end,
+                         nxt, leaf, box_lo, box_hi, hmax, period, off, idx, ZERO, idx.size, cand,
+                         active, spread)
     if m >= 0:
         off[hi - lo] = m
     return m
@@ -111,13 +112,13 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
-        if active is not None and not any_active(active, a - lo, b - lo):
+        if not any_active(active, a - lo, b - lo):
             for i in range(a, b):
                 off[i - lo] = m
             continue
         hg = group_box(pos, h, 0, active, a, b, lo, glo, ghi)
         nc = gather_candidates(glo, ghi, 0.0, half, hg, hmax, start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand, spread)
+                               box_hi, period, cand, spread, NO)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -125,7 +126,7 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             ch[c] = h[cand[c]]
         for i in range(a, b):
             off[i - lo] = m
-            if active is not None and not active[i - lo]:
+            if not row_on(active, i - lo):
                 continue
             hi_ = h[i]
             candidate_distances2(pos, i, cpos, nc, period, d2)

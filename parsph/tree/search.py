@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import (GROUP_SIZE, LOOSE, RUN, any_active, candidate_distances2,
+from parsph.tree.groups import (GROUP_SIZE, LOOSE, NO, RUN, ZERO, any_active, candidate_distances2,
                                 copy_coordinates, gather_candidates, group_box, groups_of_range,
-                                run_candidates)
+                                row_on, run_candidates)
 from parsph.tree.groups import list_minimum, walk_groups  # noqa: F401  (re-exported)
 from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,  # noqa: F401
                                          group_neighbour_lists_threaded)
@@ -163,7 +163,7 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
         out[:] = np.inf
         return 0
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
-    return _kth_of_groups(groups, 0, groups.size, pos, lo, hi, k, guess, start, end, nxt, leaf,
+    return _kth_of_groups(groups, ZERO, groups.size, pos, lo, hi, k, guess, start, end, nxt, leaf,
                           box_lo, box_hi, period, out, cand, active)
 
 
@@ -202,20 +202,21 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     rcand = np.empty_like(cand)
     rcpos = np.empty((3, cand.size))
     ch = np.zeros(cand.size)  # no h reach here: the radius guesses alone
+    no_h = np.zeros(box_lo.shape[0])
     rch = np.empty(cand.size)
     for g in range(g0, g1):
         gnode = groups[g]
         a = max(start[gnode], lo)
         b = min(end[gnode], hi)
-        if active is not None and not any_active(active, a - lo, b - lo):
+        if not any_active(active, a - lo, b - lo):
             continue
         if kk <= 0:
             for i in range(a, b):
                 out[i - lo] = 0.0
             continue
         rg = group_box(pos, guess, lo, active, a, b, lo, glo, ghi)
-        nc = gather_candidates(glo, ghi, rg, 0.0, 0.0, box_lo[:, 0], start, end, nxt, leaf,
-                               box_lo, box_hi, period, cand)
+        nc = gather_candidates(glo, ghi, rg, 0.0, 0.0, no_h, start, end, nxt, leaf, box_lo,
+                               box_hi, period, cand, 0.0, NO)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -231,7 +232,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
                                     flag, rcand, rcpos, rch)
                 cs, ps = rcand, rcpos
             for i in range(r0, r1):
-                if active is not None and not active[i - lo]:
+                if not row_on(active, i - lo):
                     continue
                 candidate_distances2(pos, i, ps, ns, period, d2)
                 out[i - lo] = kth_of_row(pos, i, lo, kk, guess, d2, cs, ns, rr, start, end, nxt,
@@ -239,7 +240,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, box_lo, box_hi,
                period, buf, band, heap, flag) -> float:
     """The k-th distance of target i from the squared distances d2 to its nc candidates,

@@ -2,6 +2,7 @@
 a first look inside a narrow band around last step's answer."""
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 
@@ -71,7 +72,7 @@ def select_near(buf, m, k, guess, band, heap):
         under += buf[q] < hi2
     if below > k or under <= k:
         return select_kth(buf, m, k, heap)
-    n = 0
+    n = np.int64(0)  # not a literal 0: select_kth then compiles once, for int64
     for q in range(m):
         band[n] = buf[q]
         n += (buf[q] >= lo2) & (buf[q] < hi2)
