@@ -241,3 +241,19 @@ def test_plot_labels_in_scene_units(capture):
                      extent=pic.extent)
     u = snap.units
     assert np.allclose(pic.img, code * u.mass_g / u.length_cm ** 2, rtol=1e-12, atol=0)
+
+
+def test_stepping_past_t_end_is_a_clear_error(tmp_path):
+    """A Simulation stepped by hand past run.t_end says so, instead of taking a step of 0
+    and stopping as a collapsed step with a diagnostic snapshot."""
+    from parsph.engine import Simulation
+    from parsph.errors import RunError
+    from parsph.scene import load_scene
+
+    scene = load_scene("sod", ["initial.n_left=32", "run.t_end=0.002", "run.snapshots=false"])
+    sim = Simulation(scene, out_dir=str(tmp_path), quiet=True)
+    sim.run()
+    assert sim.t == pytest.approx(0.002, rel=1e-12)
+    with pytest.raises(RunError, match="no step is left"):
+        sim.step()
+    assert not list(tmp_path.glob("diagnostic_*.h5")), list(tmp_path.iterdir())

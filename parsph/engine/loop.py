@@ -22,7 +22,7 @@ from parsph.engine.evaluate import Evaluator
 from parsph.engine.order import Ordering
 from parsph.engine.views import Clock, ClockFace, RunView, Stepping
 from parsph.engine.workstore import WorkStore
-from parsph.errors import SceneError
+from parsph.errors import RunError, SceneError
 from parsph.integrate import make_integrator
 from parsph.parallel import Domain
 from parsph.particles import ParticleStore
@@ -177,6 +177,10 @@ class Simulation(ClockFace):
         """One accepted step (Heun may retry), or one cycle of block steps; returns dt."""
         self.timers.start_step()
         clock, it = self.clock, self.integrator
+        t_end = self.scene.run.t_end
+        if clock.t >= t_end * (1 - 1e-12):  # a step of 0 would read as a collapsed step
+            raise RunError(f"the run is at t = {clock.t:.6g}, its run.t_end = {t_end:.6g}: "
+                           "no step is left (raise run.t_end to go on)")
         t_stop = self.output.next_stop(clock.t)
         if it.block:
             dt = it.cycle(self.stepping, t_stop - clock.t)
