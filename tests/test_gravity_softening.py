@@ -8,7 +8,7 @@ import pytest
 from parsph.physics.gravity import (GEOMETRIC, KERNEL, PLUMMER, direct_gravity, node_moments,
                                     tree_gravity)
 from parsph.tree import build_tree, morton_keys, sort_order
-from parsph.tree.groups import GROUP_SIZE, walk_groups
+from parsph.tree.groups import ALL_ROWS, GROUP_SIZE, walk_groups
 from parsph.tree.octree import node_hboxes
 
 
@@ -29,7 +29,7 @@ def tree_forces(pos, keys, mass, hg, soft, eps, theta):
     acc, phi, inter = np.zeros((n, 3)), np.zeros(n), np.zeros(n, np.int64)
     tree_gravity(pos, mass, hg, groups, t.start, t.end, t.next, t.leaf,
                  np.zeros(t.n_nodes, np.bool_), hlo, hhi, M, com, Q, size, theta, GEOMETRIC, 0.0,
-                 np.zeros(n), True, soft, eps, 1.0, acc, phi, inter, None)
+                 np.zeros(n), True, soft, eps, 1.0, acc, phi, inter, ALL_ROWS)
     return acc, phi
 
 
