@@ -109,7 +109,8 @@ def test_neighbour_lists_complete_and_reciprocal(kind):
     off = np.empty(n + 1, np.int64)
     idx = np.empty(n * n, np.int64)
     m = group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
-                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64), ALL_ROWS)
+                              t.box_hi, t.hmax, np.zeros(3), off, idx, np.empty(n, np.int64),
+                              ALL_ROWS)
     assert m > 0
     dist = brute_dist(pos, np.zeros(3))
     want = dist < (h[:, None] + h[None, :])

@@ -39,7 +39,7 @@ def group_neighbour_lists(pos, h, lo, hi, support, start, end, nxt, leaf, box_lo
     lo..hi-1: spread 0 is the pair mean h_ij, spread 1 the larger of h_i and h_j (grad-h);
     either way the lists are reciprocal. One candidate gather per tree group. Returns the
     entry count, -1 if ``idx`` is full, -2 if ``cand`` is full (the caller grows that buffer
-    and calls again). active: None, or a flag per target: groups without a flagged target
+    and calls again). active: ALL_ROWS, or a flag per target: groups without a flagged target
     get empty lists (block time steps)."""
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     m = _lists_of_groups(groups, ZERO, groups.size, pos, h, lo, hi, 0.5 * support, start, end,

@@ -157,7 +157,7 @@ def group_kth_distance(pos, lo, hi, k, guess, start, end, nxt, leaf, box_lo, box
     a particle with fewer than k candidates inside its own guess takes the group's
     largest, and with fewer inside that too falls back to the single-particle search.
     Returns -2 if ``cand`` is too small (k clamped by the caller as in
-    :func:`kth_neighbour_distance`). active: None, or a flag per target: groups without
+    :func:`kth_neighbour_distance`). active: ALL_ROWS, or a flag per target: groups without
     a flagged target are skipped (out keeps its values)."""
     if k > pos.shape[0] - 1:
         out[:] = np.inf
