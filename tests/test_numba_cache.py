@@ -74,3 +74,25 @@ def test_stopped_warmup_leaves_no_compiling_process(tmp_path, sig):
     shutil.rmtree(cache)
     time.sleep(3.0)
     assert not cache.exists(), "a compiling process outlived the warm-up"
+
+
+def test_kernels_compile_once_for_all_their_callers(tmp_path):
+    """All rows and block-step subsets, every set of optional density outputs, and the
+    serial and threaded callers share one compiled signature of each big kernel (a
+    None flag array, a literal 0 or an optional output used to compile it again).
+    An empty cache of its own: kernels loaded with their cached callers list none."""
+    code = """
+import numpy as np
+from parsph import warmup
+from parsph.physics import density, gravity_sums
+from parsph.tree import kept_pairs, selection
+warmup.run_part([3, 8, 10])
+kernels = [density._density_sum_range, density._optional_terms, kept_pairs._keep_of_groups,
+           gravity_sums._walk_range, gravity_sums._sum_group, selection.select_kth]
+print(' '.join(str(len(k.signatures)) for k in kernels))
+"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=600, env=env)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split()[-6:] == ["1"] * 6, p.stdout

@@ -98,8 +98,7 @@ def _density_sum_range(t0, t1, targets, off, idx, pos, mass, h, period, dim, nor
                               gradh, w, wh)
         rho[t] = s
         if gradh:
-            om = max(1.0 + h[i] * dsh / (dim * s), OMEGA_MIN)
-            omega[t] = om
+            omega[t] = max(1.0 + h[i] * dsh / (dim * s), OMEGA_MIN)
     if zeta.size > 0 or vel.size > 0:
         _optional_terms(t0, t1, targets, off, idx, pos, mass, h, period, dim, norm, kernel, vel,
                         rho, divv, curlv, gradv, omega, zeta, soft, gscale, G)

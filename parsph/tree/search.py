@@ -123,7 +123,7 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
             if not r < np.inf:  # a NaN or infinite position or guess: give NaN, never spin
                 break
             r2 = r * r
-            m = 0
+            m = np.int64(0)  # not a literal 0: select_kth compiles once
             node = 0
             while node < nn and m < cap:
                 if box_dist2(x0, x1, x2, box_lo, box_hi, node, period) >= r2:
@@ -266,7 +266,7 @@ def _within(d2, cand, nc, i, radius, buf, flag) -> int:
     r2 = radius * radius
     for c in range(nc):
         flag[c] = (d2[c] < r2) & (cand[c] != i)
-    m = 0
+    m = np.int64(0)  # not a literal 0 (see select_kth)
     for c in range(nc):
         buf[m] = d2[c]
         m += flag[c]
