@@ -6,7 +6,7 @@ searches them afresh."""
 import numpy as np
 import pytest
 
-from parsph.tree.groups import ALL_ROWS
+from parsph.tree.groups import ALL_ROWS, YES
 from parsph.tree.kept_pairs import (GROW, KeptPairs, group_kth_keeping,
                                     group_kth_keeping_threaded, lists_from_kept,
                                     lists_from_kept_threaded)
@@ -40,8 +40,8 @@ def _kept(pos, t, hp, h, guess, k, period, spread, active, chunks):
     args = (pos, hp, 0, n, k, guess, 1.0, GROW, spread, t.start, t.end, t.next, t.leaf,
             t.box_lo, t.box_hi, t.hmax, period, d, np.empty(n, np.int64), active, kept.kstart,
             kept.kend)
-    while (m := (group_kth_keeping(*args, kept.kidx, kept.kd2) if chunks == 1 else
-                 group_kth_keeping_threaded(chunks, *args, kept.kidx, kept.kd2))) == -1:
+    while (m := (group_kth_keeping(*args, kept.kidx, kept.kd2, 0.0, YES) if chunks == 1 else
+                 group_kth_keeping_threaded(chunks, *args, kept.kidx, kept.kd2, 0.0, YES))) == -1:
         kept.grow()
     assert m > 0
     off = np.empty(n + 1, np.int64)

@@ -65,6 +65,7 @@ class ForceContext:
     keep_pairs: bool = False
     kept: object = None
     kept_buffers: object = None
+    skin_lists: object = None  # the skin lists of the k-th search (one rank)
     kept_pause: int = 0  # evaluations left without keeping, after one whose h grew too much
     #: block time steps: the own rows (0-based) this evaluation updates, or None for all
     active: np.ndarray | None = None

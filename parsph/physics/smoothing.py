@@ -17,6 +17,8 @@ import numpy as np
 from numba import njit
 
 from parsph.effects import Effect
+from parsph.tree.groups import ALL_ROWS, NO, YES
+from parsph.tree.kept_pairs import GROW, KeptPairs, group_kth_keeping, group_kth_keeping_threaded
 from parsph.tree.search import (count_within, group_kth_distance, group_kth_distance_threaded,
                                 kth_neighbour_distance)
 from parsph.tree.selection import GUESS_MARGIN
@@ -50,21 +52,25 @@ def kth_distances(pos, lo, hi, kk, tree, period, guess: np.ndarray | None, ctx) 
 def _kept_distances(pos, lo, hi, kk, guess, ctx, d) -> bool:
     """The k-th distances into d by the search that keeps its candidate pairs for the
     neighbour lists (ctx.kept); False when it does not run (see ``ctx.kept_pause``)."""
-    from parsph.tree.kept_pairs import (GROW, KeptPairs, group_kth_keeping,
-                                        group_kth_keeping_threaded)
-
     if ctx.kept_pause > 0:
         ctx.kept_pause -= 1
         return False
     tree, h = ctx.tree, ctx.store["h"]
     tree.set_hmax(h)
     kept = ctx.kept_buffers = (ctx.kept_buffers or KeptPairs(hi - lo)).fit(hi - lo)
+    # skin lists: one rank's rows without ghosts, every row updated (a block step's
+    # substep updates a few rows, and a build gathers for all of them)
+    if lo == 0 and pos.shape[0] == hi and ctx.active_mask.size == 0 and \
+            _skin_distances(pos, kk, guess, ctx, d, kept):
+        kept.hp = h[lo:hi].copy()
+        ctx.kept = kept
+        return True
     while True:
         m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, lo, hi, kk,
                            guess, 0.5 * ctx.support, GROW, ctx.reach - 1.0, tree.start,
                            tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi, tree.hmax,
                            ctx.period, d, ctx.cand_buffer, ctx.active_mask, kept.kstart,
-                           kept.kend, kept.kidx, kept.kd2)
+                           kept.kend, kept.kidx, kept.kd2, 0.0, YES)
         if m >= 0:
             break
         if m == -3:
@@ -76,6 +82,59 @@ def _kept_distances(pos, lo, hi, kk, guess, ctx, d) -> bool:
     kept.hp = h[lo:hi].copy()
     ctx.kept = kept
     return True
+
+
+def _skin_distances(pos, kk, guess, ctx, d, kept) -> bool:
+    """The k-th distances into d and the kept pairs into ``kept`` from the skin lists of
+    one rank's rows (:mod:`parsph.tree.skin_lists`), built afresh when they no longer
+    hold; False when they do not serve (they pause after lists that did not pay)."""
+    from parsph.tree.skin_lists import SkinLists, kth_from_skin, kth_from_skin_threaded
+
+    skin = ctx.skin_lists = ctx.skin_lists or SkinLists()
+    if skin.pause > 0:
+        skin.pause -= 1
+        return False
+    tree, h, ids = ctx.tree, ctx.store["h"], ctx.store["id"]
+    params = (kk, 0.5 * ctx.support, ctx.reach - 1.0)
+    rows = skin.holds(ids, pos, h, guess, ctx.period, params)
+    if rows is None:
+        skin.retire()
+        if skin.pause or not _build_skin(pos, kk, guess, ctx, skin, params):
+            return False
+        rows = skin.rows_now(ids)
+    while True:
+        m = ctx.run_kernel(kth_from_skin, kth_from_skin_threaded, pos, h, kk, guess,
+                           params[1] * GROW, params[2], skin.vstart, skin.vend, skin.vidx,
+                           rows[1], rows[0], ctx.period, d, ctx.active_mask, kept.kstart,
+                           kept.kend, kept.kidx, kept.kd2, tree.start, tree.end, tree.next,
+                           tree.leaf, tree.box_lo, tree.box_hi)
+        if m >= 0:
+            skin.served += 1
+            return True
+        kept.grow()
+
+
+def _build_skin(pos, kk, guess, ctx, skin, params) -> bool:
+    """Build the skin lists of every row with the group search that keeps pairs (its
+    reach grown by the skin, no k-th distances); False if it cannot serve."""
+    from parsph.tree.skin_lists import SIGMA, XI
+
+    tree, h, n = ctx.tree, ctx.store["h"], pos.shape[0]
+    vstart, vend, vidx, scratch = skin.buffers(n)
+    while True:
+        m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, 0, n, kk,
+                           (1.0 + SIGMA) * guess, params[1], (1.0 + SIGMA) * GROW, params[2],
+                           tree.start, tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi,
+                           tree.hmax, ctx.period, np.empty(n), ctx.cand_buffer, ALL_ROWS,
+                           vstart, vend, vidx, scratch, 0.5 * XI, NO)
+        if m == -3:
+            return False
+        if m >= 0:
+            return skin.keep_build(ctx.store["id"], pos, h, guess, vstart, vend, vidx, params)
+        if m == -1:
+            vstart, vend, vidx, scratch = skin.buffers(n, 2 * vidx.size)
+        else:
+            ctx.grow_candidates()
 
 
 def iterative_h(pos, targets, h_old, n_neigh, dim, tree, period, h_factor: float,

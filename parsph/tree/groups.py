@@ -60,19 +60,20 @@ def walk_groups(leaf, start, end, nxt, lo, hi, group_size) -> np.ndarray:
 # and ran no faster).
 @njit(cache=True)
 def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box_lo, box_hi,
-                      period, cand, spread, either):
+                      period, cand, spread, either, skin):
     """Indices of the particles of every leaf whose box comes within
     rfix + coef (hg + hmax[node] + spread |hg - hmax[node]|) of the box glo..ghi (a
     group's node box, or the box of its active particles; spread 1:
     2 coef max(hg, hmax[node])), in key order; ``either``: within the larger of rfix
-    and the second term instead of their sum. Returns the count, or -1 if ``cand`` is
-    too small."""
+    and the second term instead of their sum; plus skin (hg + hmax[node]) (the skin of
+    :mod:`parsph.tree.skin_lists`, 0 elsewhere). Returns the count, or -1 if ``cand``
+    is too small."""
     nn = start.size
     m = 0
     node = 0
     while node < nn:
         pair = coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
-        reach = max(rfix, pair) if either else rfix + pair
+        reach = (max(rfix, pair) if either else rfix + pair) + skin * (hg + hmax[node])
         if span_box_dist2(glo, ghi, box_lo, box_hi, node, period) >= reach * reach:
             node = nxt[node]
         elif leaf[node]:
@@ -126,11 +127,12 @@ RUN = 8
 
 
 @njit(cache=True)
-def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, period, flag, rcand,
-                   rcpos, rch) -> int:
+def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, skin, period, flag,
+                   rcand, rcpos, rch) -> int:
     """The candidates c of a group's gather (coordinates cpos, h ch) that come within
-    max(rfix, coef (hr + ch[c] + spread |hr - ch[c]|)) of the box rlo..rhi (a run of
-    its rows; hr their largest h), into rcand/rcpos/rch in key order; returns their
+    max(rfix, coef (hr + ch[c] + spread |hr - ch[c]|)) + skin (hr + ch[c]) of the box
+    rlo..rhi (a run of its rows; hr their largest h), into rcand/rcpos/rch in key
+    order; returns their
     count. The test has a margin far above rounding, so that it never drops a
     candidate the pair test of a row inside the box would keep."""
     tiny = 1e-15 * (period[0] + period[1] + period[2])
@@ -143,7 +145,7 @@ def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, period,
                 g = min(g, max(rlo[k] - x - period[k], x - period[k] - rhi[k], 0.0),
                         max(rlo[k] - x + period[k], x + period[k] - rhi[k], 0.0))
             d2 += g * g
-        reach = max(rfix, coef * (hr + ch[c] + spread * abs(hr - ch[c])))
+        reach = max(rfix, coef * (hr + ch[c] + spread * abs(hr - ch[c]))) + skin * (hr + ch[c])
         reach = reach * (1.0 + 1e-9) + tiny
         flag[c] = d2 < reach * reach
     m = 0

@@ -31,23 +31,25 @@ from parsph.tree.selection import select_near
 
 @njit(cache=True)
 def group_kth_keeping(pos, hp, lo, hi, k, guess, half, grow, spread, start, end, nxt, leaf, box_lo,
-                      box_hi, hmax, period, out, cand, active, kstart, kend, kidx, kd2):
+                      box_hi, hmax, period, out, cand, active, kstart, kend, kidx, kd2, skin,
+                      select):
     """out[i - lo] = the k-th-neighbour distance of target i (exact, as
     :func:`parsph.tree.search.group_kth_distance`), and i's kept pairs in
     kidx/kd2[kstart[i - lo]:kend[i - lo]]. hmax: the tree's node maxima of hp.
-    Returns the entries kept, -1 if kidx is full, -2 if ``cand`` is."""
+    Returns the entries kept, -1 if kidx is full, -2 if ``cand`` is. (skin > 0 and
+    select NO: the skin lists of :mod:`parsph.tree.skin_lists`; else 0.0 and YES.)"""
     if k > pos.shape[0] - 1 or k <= 0:
         return -3  # degenerate: the caller takes the plain search
     groups = groups_of_range(leaf, start, end, nxt, lo, hi, GROUP_SIZE)
     return _keep_of_groups(groups, ZERO, groups.size, pos, hp, lo, hi, k, guess, half * grow,
                            spread, start, end, nxt, leaf, box_lo, box_hi, hmax, period, out, cand,
-                           active, kstart, kend, kidx, kd2, ZERO, kidx.size)
+                           active, kstart, kend, kidx, kd2, ZERO, kidx.size, skin, select)
 
 
 @njit(cache=True, parallel=True)
 def group_kth_keeping_threaded(chunks, pos, hp, lo, hi, k, guess, half, grow, spread, start, end,
                                nxt, leaf, box_lo, box_hi, hmax, period, out, cand, active, kstart,
-                               kend, kidx, kd2):
+                               kend, kidx, kd2, skin, select):
     """:func:`group_kth_keeping` with the groups cut into ``chunks`` runs served by
     numba threads at once, each keeping into its own share of kidx (in proportion
     to its particles): the same distances and kept pairs. Same returns (-1 also
@@ -65,16 +67,18 @@ def group_kth_keeping_threaded(chunks, pos, hp, lo, hi, k, guess, half, grow, sp
         stop[c] = _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, k, guess, half * grow, spread,
                                   start, end, nxt, leaf, box_lo, box_hi, hmax, period, out,
                                   np.empty_like(cand), active, kstart, kend, kidx, kd2,
-                                  kidx.size * first // n, kidx.size * last // n)
+                                  kidx.size * first // n, kidx.size * last // n, skin, select)
     return stop.min() if stop.min() < 0 else stop.sum()
 
 
 @njit(cache=True)
 def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, start, end, nxt,
                     leaf, box_lo, box_hi, hmax, period, out, cand, active, kstart, kend, kidx,
-                    kd2, m0, cap):
+                    kd2, m0, cap, skin, select):
     """The k-th distances and kept pairs of the targets in groups g0..g1-1, kept into
-    kidx[m0:cap]. Returns the entries kept, -1 if kidx[:cap] is full, -2 if cand is."""
+    kidx[m0:cap]. Returns the entries kept, -1 if kidx[:cap] is full, -2 if cand is.
+    skin > 0, select NO: the skin lists of :mod:`parsph.tree.skin_lists` (the reach
+    grown by skin (h_i + h_j)), and no k-th distances."""
     buf = np.empty(cand.size)
     heap = np.empty(cand.size)
     cpos = np.empty((3, cand.size))
@@ -104,7 +108,7 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
         # every particle within rg of the group (the k-th search) and within the kept
         # pair reach of one of its targets
         nc = gather_candidates(glo, ghi, rg, coef, hg, hmax, start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand, spread, YES)
+                               box_hi, period, cand, spread, YES, skin)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -119,8 +123,8 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
                 if rr == 0.0:
                     continue  # no active row in this run
                 hr = group_box(pos, hp, 0, active, r0, r1, lo, rlo, rhi)
-                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, coef, hr, spread, period,
-                                    flag, rcand, rcpos, rch)
+                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, coef, hr, spread, skin,
+                                    period, flag, rcand, rcpos, rch)
                 cs, ps, hs = rcand, rcpos, rch
             for i in range(r0, r1):
                 if not row_on(active, i - lo):
@@ -128,11 +132,13 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
                 candidate_distances2(pos, i, ps, ns, period, d2)
                 if m + ns > cap:
                     return -1
-                m1 = _keep(d2, cs, hs, ns, hp[i], guess[i - lo], coef, spread, kidx, kd2, m, flag)
+                m1 = keep_row(d2, cs, hs, ns, hp[i], guess[i - lo], coef, spread, skin, kidx, kd2,
+                           m, flag)
                 kstart[i - lo], kend[i - lo] = m, m1
-                out[i - lo] = _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cs, ns, rr,
-                                           start, end, nxt, leaf, box_lo, box_hi, period, buf,
-                                           band, heap, flag)
+                if select:
+                    out[i - lo] = _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cs, ns, rr,
+                                               start, end, nxt, leaf, box_lo, box_hi, period,
+                                               buf, band, heap, flag)
                 m = m1
     return m - m0
 
@@ -152,13 +158,14 @@ def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, start, end
 
 
 @njit(cache=True, inline="always")
-def _keep(d2, cand, ch, nc, h_i, guess, coef, spread, kidx, kd2, m, flag) -> int:
+def keep_row(d2, cand, ch, nc, h_i, guess, coef, spread, skin, kidx, kd2, m, flag) -> int:
     """Append the candidates within max(guess, coef (h_i + h_j + spread |h_i - h_j|))
-    to kidx/kd2 from m on (branch-free); returns the new end."""
-    g2 = guess * guess
+    + skin (h_i + h_j) to kidx/kd2 from m on (branch-free); returns the new end. (With
+    skin 0 the test is d^2 < guess^2 or d^2 < reach^2: the square of the larger is the
+    larger square, bit for bit.)"""
     for c in range(nc):  # the tests first, in vector lanes
-        rr = coef * (h_i + ch[c] + spread * abs(h_i - ch[c]))
-        flag[c] = (d2[c] < g2) | (d2[c] < rr * rr)
+        rr = max(guess, coef * (h_i + ch[c] + spread * abs(h_i - ch[c]))) + skin * (h_i + ch[c])
+        flag[c] = d2[c] < rr * rr
     for c in range(nc):
         kidx[m] = cand[c]
         kd2[m] = d2[c]
@@ -272,7 +279,7 @@ def warm_kernels() -> None:
     group_kth_keeping(pos, h, 0, n, 8, 2.1 * h, 1.0, GROW, 0.0, t.start, t.end, t.next,
                       t.leaf, t.box_lo, t.box_hi, t.hmax, np.zeros(3), out,
                       np.empty(n, np.int64), active, kept.kstart, kept.kend, kept.kidx,
-                      kept.kd2)
+                      kept.kd2, 0.0, YES)
     lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
                     np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
     group_kth_distance(pos, 0, n, 8, 2.1 * h, t.start, t.end, t.next, t.leaf, t.box_lo,

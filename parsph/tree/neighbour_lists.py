@@ -1,6 +1,7 @@
 """Symmetric neighbour lists: CSR lists of every j within the pair-mean kernel
-support of i (or, for grad-h SPH, within the larger of the two supports), one candidate gather per walk group (serial and threaded,
-the same lists), and their compaction to a subset of rows.
+support of i (or, for grad-h SPH, within the larger of the two supports), one
+candidate gather per walk group (serial and threaded, the same lists), and their
+compaction to a subset of rows.
 
 Every walk visits particles in key order (see ``octree``), so the lists, and
 every sum taken along them, come out in the canonical order.
@@ -118,7 +119,7 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             continue
         hg = group_box(pos, h, 0, active, a, b, lo, glo, ghi)
         nc = gather_candidates(glo, ghi, 0.0, half, hg, hmax, start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand, spread, NO)
+                               box_hi, period, cand, spread, NO, 0.0)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)

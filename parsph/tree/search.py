@@ -216,7 +216,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
             continue
         rg = group_box(pos, guess, lo, active, a, b, lo, glo, ghi)
         nc = gather_candidates(glo, ghi, rg, 0.0, 0.0, no_h, start, end, nxt, leaf, box_lo,
-                               box_hi, period, cand, 0.0, NO)
+                               box_hi, period, cand, 0.0, NO, 0.0)
         if nc < 0:
             return -2
         copy_coordinates(pos, cand, nc, cpos)
@@ -228,7 +228,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
                 rr = group_box(pos, guess, lo, active, r0, r1, lo, rlo, rhi)
                 if rr == 0.0:
                     continue  # no active row in this run
-                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, 0.0, 0.0, 0.0, period,
+                ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, 0.0, 0.0, 0.0, 0.0, period,
                                     flag, rcand, rcpos, rch)
                 cs, ps = rcand, rcpos
             for i in range(r0, r1):
