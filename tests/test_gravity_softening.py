@@ -186,3 +186,21 @@ def test_gaussian_softening_law_encloses_the_kernel_mass():
     for r in np.linspace(0.05, 3.3, 40) * h:
         d = 1e-6 * h
         assert law(r)[0] * r == pytest.approx((law(r + d)[1] - law(r - d)[1]) / (2 * d), rel=1e-7)
+
+
+def test_far_pairs_take_the_kernel_laws_newtonian_bits():
+    """The group sums pull particles beyond every lane's kernel overlap with the
+    Newtonian law alone: the same bits as the kernel law there, down to the walk's
+    margin above r = h_i + h_j."""
+    from numba import njit
+
+    from parsph.physics.gravity_laws import kernel_pair_field, newton_pair_field
+
+    kernel, newton = njit(kernel_pair_field.py_func), njit(newton_pair_field.py_func)
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        hi, hj, mj = rng.uniform(0.01, 1.0, 3)
+        d = rng.normal(size=3)
+        d *= (hi + hj) * rng.choice([1.0 + 2e-9, 1.001, 3.0, 1e3]) / np.linalg.norm(d)
+        want = kernel(d[0], d[1], d[2], hi, hj, mj, 0.7)
+        assert newton(d[0], d[1], d[2], mj, 0.7) == want

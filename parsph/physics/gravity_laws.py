@@ -132,6 +132,17 @@ def kernel_pair_field(dx, dy, dz, hi, hj, mj, G):
 
 
 @njit(cache=True, inline="always")
+def newton_pair_field(dx, dy, dz, mj, G):
+    """:func:`kernel_pair_field` of a pair beyond the kernel overlap (r >= h_i + h_j),
+    where it is Newtonian: the same operations as its Newtonian branch, so the same
+    bits, without the inner pieces it also evaluates (three divisions fewer)."""
+    rinv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+    fr = rinv * rinv * rinv
+    gm = G * mj
+    return -gm * fr * dx, -gm * fr * dy, -gm * fr * dz, gm * -rinv
+
+
+@njit(cache=True, inline="always")
 def pair_field(dx, dy, dz, hi, hj, mj, soft, eps, G):
     """Acceleration on i and potential at i from particle j at offset (dx, dy, dz):
     the law of :func:`softened`."""

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from parsph.physics.gravity_laws import (GAUSS_KERNEL, KERNEL, PLUMMER, kernel_pair_field,
-                                         multipole_field, pair_field)
+                                         multipole_field, newton_pair_field, pair_field)
 from parsph.tree.groups import ZERO, row_on
 from parsph.tree.octree import box_dist2, boxes_dist2
 
@@ -52,9 +52,11 @@ def accepts(glo, ghi, g, reach, amin, hbox_lo, hbox_hi, node, com, size, M, th2,
 
 
 @njit(cache=True, error_model="numpy")
-def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, quadrupole, soft,
-               eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi):
+def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, far, npart, com, M, Q, quadrupole,
+               soft, eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi):
     """Add the interaction list (nodes, then particles) to particles lanes[:ng].
+    far[c]: particle parts[c] lies beyond the kernel overlap of every lane (kernel
+    softening), so its pull is Newtonian for all of them.
 
     The loops run over the group's particles innermost, each with its own
     accumulator: every particle still sums its terms in list order (the bits of
@@ -96,7 +98,14 @@ def _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q, q
     for c in range(npart):
         j = parts[c]
         xj, yj, zj, hj, mj = pos[j, 0], pos[j, 1], pos[j, 2], hg[j], mass[j]
-        if soft == KERNEL:
+        if soft == KERNEL and far[c]:
+            for k in range(nv):
+                fx, fy, fz, fp = newton_pair_field(x[k] - xj, y[k] - yj, z[k] - zj, mj, G)
+                ax[k] += fx
+                ay[k] += fy
+                az[k] += fz
+                ph[k] += fp
+        elif soft == KERNEL:
             for k in range(nv):
                 fx, fy, fz, fp = kernel_pair_field(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj,
                                                    mj, G)
@@ -171,6 +180,7 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
     zero = np.zeros(3)
     nodes = np.empty(nn, np.int64)
     parts = np.empty(pos.shape[0], np.int64)
+    far = np.empty(pos.shape[0], np.bool_)
     biggest = 1
     for g in range(g0, g1):  # a leaf of coincident particles can exceed GROUP_SIZE
         biggest = max(biggest, groups[g, 1] - groups[g, 0])
@@ -227,15 +237,29 @@ def _walk_range(g0, g1, pos, mass, hg, groups, start, end, nxt, leaf, pruned, hb
                     missing += 1
                 for j in range(start[node], end[node]):
                     parts[npart] = j
+                    far[npart] = soft == KERNEL and _beyond(pos, j, glo, ghi, reach + hg[j])
                     npart += 1
                 node = nxt[node]
             else:
                 node += 1
-        _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, npart, com, M, Q,
+        _sum_group(pos, mass, hg, lanes, ng, nodes, nnod, parts, far, npart, com, M, Q,
                    quadrupole, soft, eps, G, x, y, z, hh, ax, ay, az, ph, acc, phi)
         for c in range(ng):
             inter[lanes[c]] = nnod + npart
     return missing
+
+
+@njit(cache=True, inline="always")
+def _beyond(pos, j, glo, ghi, reach) -> bool:
+    """Whether particle j lies farther than ``reach`` (with a margin far above rounding)
+    from the group box glo[0]..ghi[0]: then r_ij >= h_i + h_j for every particle of the
+    group, and the kernel law is Newtonian for each."""
+    d2 = 0.0
+    for k in range(3):
+        g = max(glo[0, k] - pos[j, k], pos[j, k] - ghi[0, k], 0.0)
+        d2 += g * g
+    lim = reach * (1.0 + 1e-9)
+    return d2 > lim * lim
 
 
 @njit(cache=True, error_model="numpy")  # the kernel law divides by r = 0 in unused lanes
