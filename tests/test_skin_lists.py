@@ -40,12 +40,12 @@ def _group_search(pos, h, guess, t, period, spread):
 def _build(pos, ids, h, guess, t, period, spread) -> SkinLists:
     n = pos.shape[0]
     skin = SkinLists()
-    vstart, vend, vidx, scratch = skin.buffers(n, 400 * n)
+    vstart, vend, vidx, no_d2 = skin.buffers(n, 400 * n)
     t.set_hmax(h)
     assert group_kth_keeping(pos, h, 0, n, K, (1 + SIGMA) * guess, 1.0, (1 + SIGMA) * GROW,
                              spread, t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, t.hmax,
                              period, np.empty(n), np.empty(n + 1, np.int64), ALL_ROWS, vstart,
-                             vend, vidx, scratch, 0.5 * XI, NO) > 0
+                             vend, vidx, no_d2, 0.5 * XI, NO) > 0
     assert skin.keep_build(ids, pos, h, guess, vstart, vend, vidx, (K, 1.0, spread))
     return skin
 

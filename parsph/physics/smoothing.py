@@ -120,19 +120,19 @@ def _build_skin(pos, kk, guess, ctx, skin, params) -> bool:
     from parsph.tree.skin_lists import SIGMA, XI
 
     tree, h, n = ctx.tree, ctx.store["h"], pos.shape[0]
-    vstart, vend, vidx, scratch = skin.buffers(n)
+    vstart, vend, vidx, no_d2 = skin.buffers(n)
     while True:
         m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, 0, n, kk,
                            (1.0 + SIGMA) * guess, params[1], (1.0 + SIGMA) * GROW, params[2],
                            tree.start, tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi,
                            tree.hmax, ctx.period, np.empty(n), ctx.cand_buffer, ALL_ROWS,
-                           vstart, vend, vidx, scratch, 0.5 * XI, NO)
+                           vstart, vend, vidx, no_d2, 0.5 * XI, NO)
         if m == -3:
             return False
         if m >= 0:
             return skin.keep_build(ctx.store["id"], pos, h, guess, vstart, vend, vidx, params)
         if m == -1:
-            vstart, vend, vidx, scratch = skin.buffers(n, 2 * vidx.size)
+            vstart, vend, vidx, no_d2 = skin.buffers(n, 2 * vidx.size)
         else:
             ctx.grow_candidates()
 

@@ -162,10 +162,15 @@ def keep_row(d2, cand, ch, nc, h_i, guess, coef, spread, skin, kidx, kd2, m, fla
     """Append the candidates within max(guess, coef (h_i + h_j + spread |h_i - h_j|))
     + skin (h_i + h_j) to kidx/kd2 from m on (branch-free); returns the new end. (With
     skin 0 the test is d^2 < guess^2 or d^2 < reach^2: the square of the larger is the
-    larger square, bit for bit.)"""
+    larger square, bit for bit.) An empty kd2 keeps no distances (the skin lists)."""
     for c in range(nc):  # the tests first, in vector lanes
         rr = max(guess, coef * (h_i + ch[c] + spread * abs(h_i - ch[c]))) + skin * (h_i + ch[c])
         flag[c] = d2[c] < rr * rr
+    if kd2.size == 0:
+        for c in range(nc):
+            kidx[m] = cand[c]
+            m += flag[c]
+        return m
     for c in range(nc):
         kidx[m] = cand[c]
         kd2[m] = d2[c]

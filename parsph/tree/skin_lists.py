@@ -179,13 +179,14 @@ class SkinLists:
         self._store: tuple | None = None  # the build buffers
 
     def buffers(self, n: int, size: int = 0) -> tuple:
-        """(vstart, vend, vidx, scratch) for a build of n rows, reused from the last build
-        (a first touch of new pages costs more than the build); size: at least that many
-        entries (the build found them full)."""
+        """(vstart, vend, vidx, no distances) for a build of n rows, reused from the last
+        build (a first touch of new pages costs more than the build); size: at least that
+        many entries (the build found them full). 4 bytes an entry, about 81 a particle
+        in the box (the skin lists keep no distances)."""
         size = max(size, 96 * n, 64)
         if self._store is None or self._store[0].size != n or self._store[2].size < size:
             self._store = (np.empty(n, np.int64), np.empty(n, np.int64),
-                           np.empty(size, np.int32), np.empty(size))
+                           np.empty(size, np.int32), np.empty(0))
         return self._store
 
     def rows_now(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
