@@ -94,7 +94,9 @@ def test_select_near_is_exact_inside_and_outside_its_band():
         a[rng.integers(0, m, m // 3)] = a[0]  # ties
         for k in {k for k in (0, 1, m // 2, m - 2, m - 1) if 0 <= k < m}:
             want = np.sort(a)[k]
-            for guess in (np.sqrt(want) * 1.05, np.sqrt(want) * 1.07, 0.1, 2.0):
+            # inside the narrow band, inside the wide one only, outside both, far off
+            near = np.sqrt(want) * 1.05 * np.array([1.0, 1.003, 0.99, 1.015, 1.03])
+            for guess in list(near) + [0.1, 2.0]:
                 assert select_near(a.copy(), m, k, guess, band, heap) == want
 
 
