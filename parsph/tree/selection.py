@@ -58,7 +58,8 @@ GUESS_MARGIN = 1.05
 NARROW, BAND = 0.005, 0.02
 
 
-@njit(cache=True, inline="always")
+# called, not inlined: its callers (three searches) then share one compile
+@njit(cache=True)
 def select_near(buf, m, k, guess, band, heap):
     """The k-th smallest (0-based) of buf[:m], as :func:`select_kth`, looked for first
     among the values within NARROW, then within BAND, of last step's answer
