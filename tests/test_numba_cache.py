@@ -85,14 +85,15 @@ def test_kernels_compile_once_for_all_their_callers(tmp_path):
 import numpy as np
 from parsph import warmup
 from parsph.physics import density, gravity_sums
-from parsph.tree import kept_pairs, selection
+from parsph.tree import kept_pairs, selection, skin_lists
 warmup.run_part([3, 8, 10])
 kernels = [density._density_sum_range, density._optional_terms, kept_pairs._keep_of_groups,
-           gravity_sums._walk_range, gravity_sums._sum_group, selection.select_kth]
+           gravity_sums._walk_range, gravity_sums._sum_group, selection.select_kth,
+           selection.select_near, skin_lists._skin_range]
 print(' '.join(str(len(k.signatures)) for k in kernels))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=600, env=env)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.split()[-6:] == ["1"] * 6, p.stdout
+    assert p.stdout.split()[-8:] == ["1"] * 8, p.stdout
