@@ -169,3 +169,24 @@ def test_a_run_with_skin_lists_keeps_every_bit(name, sets_, monkeypatch, tmp_pat
         assert lists.pause > 0 or lists.served < 3
     for f in with_skin:
         assert np.array_equal(with_skin[f], plain[f]), f
+
+
+def test_ids_that_cannot_map_rows_pause_the_skin_without_building(tmp_path, monkeypatch):
+    """Particle ids too sparse for a table (a file's ids, say): the skin lists are not
+    built each evaluation only to be dropped; the run takes the group search."""
+    import parsph.physics.smoothing as sm
+    from parsph.prepare import simulation
+    from parsph.scene import load_scene
+
+    builds = []
+    keeping = sm.group_kth_keeping
+    monkeypatch.setattr(sm, "group_kth_keeping",
+                        lambda *a: builds.append(a[-2]) or keeping(*a))
+    scene = load_scene("box", ["initial.n=8", "run.snapshots=false", "run.t_end=1e9"])
+    sim = simulation(scene, comm=None, out_dir=str(tmp_path), quiet=True)
+    sim.store["id"][:] = sim.store["id"] * 10 ** 9 + 7
+    sim.initialise()
+    for _ in range(5):
+        sim.step()
+    assert sim.ctx.skin_lists.pause > 0 and sim.ctx.skin_lists.vstart is None
+    assert builds and all(skin == 0.0 for skin in builds)  # the group search alone

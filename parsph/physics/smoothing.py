@@ -117,9 +117,12 @@ def _skin_distances(pos, kk, guess, ctx, d, kept) -> bool:
 def _build_skin(pos, kk, guess, ctx, skin, params) -> bool:
     """Build the skin lists of every row with the group search that keeps pairs (its
     reach grown by the skin, no k-th distances); False if it cannot serve."""
-    from parsph.tree.skin_lists import SIGMA, XI
+    from parsph.tree.skin_lists import PAUSE, SIGMA, XI
 
     tree, h, n = ctx.tree, ctx.store["h"], pos.shape[0]
+    if skin.id_table(ctx.store["id"]) is None:  # ids that cannot map the rows: not now
+        skin.pause = PAUSE
+        return False
     vstart, vend, vidx, no_d2 = skin.buffers(n)
     while True:
         m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, 0, n, kk,

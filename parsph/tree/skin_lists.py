@@ -202,14 +202,21 @@ class SkinLists:
         cur_of_build[build_of_cur] = np.arange(ids.size)
         return build_of_cur, cur_of_build
 
-    def keep_build(self, ids, pos, hp, guess, vstart, vend, vidx, params) -> bool:
-        """Adopt lists built at these positions and h; False if the ids cannot map rows
+    @staticmethod
+    def id_table(ids: np.ndarray) -> np.ndarray | None:
+        """The row of each particle id (-1: none), or None if the ids cannot map rows
         (not unique, or too sparse for a table)."""
         if ids.size == 0 or ids.min() < 0 or ids.max() >= 4 * ids.size + 64:
-            return False
+            return None
         row_of_id = np.full(int(ids.max()) + 1, -1, np.int64)
         row_of_id[ids] = np.arange(ids.size)
-        if np.count_nonzero(row_of_id >= 0) != ids.size:
+        return row_of_id if np.count_nonzero(row_of_id >= 0) == ids.size else None
+
+    def keep_build(self, ids, pos, hp, guess, vstart, vend, vidx, params) -> bool:
+        """Adopt lists built at these positions and h; False if the ids cannot map rows
+        (:meth:`id_table`)."""
+        row_of_id = self.id_table(ids)
+        if row_of_id is None:
             return False
         self.ids, self.row_of_id = ids.copy(), row_of_id
         self.x0, self.h0, self.g0 = pos.copy(), hp.copy(), guess.copy()
