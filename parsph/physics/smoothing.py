@@ -91,6 +91,8 @@ def _skin_distances(pos, kk, guess, ctx, d, kept) -> bool:
     from parsph.tree.skin_lists import SkinLists, kth_from_skin, kth_from_skin_threaded
 
     skin = ctx.skin_lists = ctx.skin_lists or SkinLists()
+    if ctx.reach > 2.0:  # the skin's bound needs a pair reach that grows with both h
+        return False
     if skin.pause > 0:
         skin.pause -= 1
         return False

@@ -132,9 +132,8 @@ def run_candidates(cpos, cand, ch, nc, rlo, rhi, rfix, coef, hr, spread, skin, p
     """The candidates c of a group's gather (coordinates cpos, h ch) that come within
     max(rfix, coef (hr + ch[c] + spread |hr - ch[c]|)) + skin (hr + ch[c]) of the box
     rlo..rhi (a run of its rows; hr their largest h), into rcand/rcpos/rch in key
-    order; returns their
-    count. The test has a margin far above rounding, so that it never drops a
-    candidate the pair test of a row inside the box would keep."""
+    order; returns their count. The test has a margin far above rounding, so that it
+    never drops a candidate the pair test of a row inside the box would keep."""
     tiny = 1e-15 * (period[0] + period[1] + period[2])
     for c in range(nc):  # the tests first, in vector lanes
         d2 = 0.0
