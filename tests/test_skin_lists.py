@@ -46,7 +46,8 @@ def _build(pos, ids, h, guess, t, period, spread) -> SkinLists:
                              spread, t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, t.hmax,
                              period, np.empty(n), np.empty(n + 1, np.int64), ALL_ROWS, vstart,
                              vend, vidx, no_d2, 0.5 * XI, NO) > 0
-    assert skin.keep_build(ids, pos, h, guess, vstart, vend, vidx, (K, 1.0, spread))
+    skin.keep_build(SkinLists.id_table(ids), ids, pos, h, guess, vstart, vend, vidx,
+                    (K, 1.0, spread))
     return skin
 
 
@@ -57,8 +58,8 @@ def _from_skin(skin, pos, ids, h, guess, t, period, spread, chunks):
     kept, d = KeptPairs(n), np.zeros(n)
     kept.kidx, kept.kd2 = np.empty(200 * n, np.int32), np.empty(200 * n)
     args = (pos, h, K, guess, GROW, spread, skin.vstart, skin.vend, skin.vidx, rows[1], rows[0],
-            period, d, ALL_ROWS, kept.kstart, kept.kend, kept.kidx, kept.kd2, t.start, t.end,
-            t.next, t.leaf, t.box_lo, t.box_hi)
+            period, d, kept.kstart, kept.kend, kept.kidx, kept.kd2, t.start, t.end, t.next,
+            t.leaf, t.box_lo, t.box_hi)
     m = kth_from_skin(*args) if chunks == 1 else kth_from_skin_threaded(chunks, *args)
     assert m > 0
     return d, kept
@@ -129,9 +130,10 @@ def test_skin_lists_refuse_moves_and_growth_past_the_skin():
     assert skin.holds(other, pos, h, guess, np.zeros(3), params) is None
     assert skin.holds(ids[:-1], pos[:-1], h[:-1], guess[:-1], np.zeros(3), params) is None
     assert skin.holds(ids, pos, h, guess, np.zeros(3), (K + 1, 1.0, 0.0)) is None
-    # ids that cannot index a table: the lists are not kept at all
-    assert not SkinLists().keep_build(ids * 10 ** 9, pos, h, guess, skin.vstart, skin.vend,
-                                      skin.vidx, params)
+    # ids that cannot index a table (sparse, or repeated): no lists are built for them
+    assert SkinLists.id_table(ids * 10 ** 9) is None
+    assert SkinLists.id_table(np.concatenate([ids[:-1], ids[:1]])) is None
+    assert np.array_equal(SkinLists.id_table(ids)[ids], np.arange(n))
 
 
 def _final(name, sets_, skin, monkeypatch, tmp_path):

@@ -60,12 +60,9 @@ def _kept_distances(pos, lo, hi, kk, guess, ctx, d) -> bool:
     kept = ctx.kept_buffers = (ctx.kept_buffers or KeptPairs(hi - lo)).fit(hi - lo)
     # skin lists: one rank's rows without ghosts, every row updated (a block step's
     # substep updates a few rows, and a build gathers for all of them)
-    if lo == 0 and pos.shape[0] == hi and ctx.active_mask.size == 0 and \
-            _skin_distances(pos, kk, guess, ctx, d, kept):
-        kept.hp = h[lo:hi].copy()
-        ctx.kept = kept
-        return True
-    while True:
+    skin = lo == 0 and pos.shape[0] == hi and ctx.active_mask.size == 0 and \
+        _skin_distances(pos, kk, guess, ctx, d, kept)
+    while not skin:
         m = ctx.run_kernel(group_kth_keeping, group_kth_keeping_threaded, pos, h, lo, hi, kk,
                            guess, 0.5 * ctx.support, GROW, ctx.reach - 1.0, tree.start,
                            tree.end, tree.next, tree.leaf, tree.box_lo, tree.box_hi, tree.hmax,
@@ -107,9 +104,9 @@ def _skin_distances(pos, kk, guess, ctx, d, kept) -> bool:
     while True:
         m = ctx.run_kernel(kth_from_skin, kth_from_skin_threaded, pos, h, kk, guess,
                            params[1] * GROW, params[2], skin.vstart, skin.vend, skin.vidx,
-                           rows[1], rows[0], ctx.period, d, ctx.active_mask, kept.kstart,
-                           kept.kend, kept.kidx, kept.kd2, tree.start, tree.end, tree.next,
-                           tree.leaf, tree.box_lo, tree.box_hi)
+                           rows[1], rows[0], ctx.period, d, kept.kstart, kept.kend, kept.kidx,
+                           kept.kd2, tree.start, tree.end, tree.next, tree.leaf, tree.box_lo,
+                           tree.box_hi)
         if m >= 0:
             skin.served += 1
             return True
@@ -122,7 +119,8 @@ def _build_skin(pos, kk, guess, ctx, skin, params) -> bool:
     from parsph.tree.skin_lists import PAUSE, SIGMA, XI
 
     tree, h, n = ctx.tree, ctx.store["h"], pos.shape[0]
-    if skin.id_table(ctx.store["id"]) is None:  # ids that cannot map the rows: not now
+    row_of_id = skin.id_table(ctx.store["id"])
+    if row_of_id is None:  # ids that cannot map the rows: not now
         skin.pause = PAUSE
         return False
     vstart, vend, vidx, no_d2 = skin.buffers(n)
@@ -135,7 +133,9 @@ def _build_skin(pos, kk, guess, ctx, skin, params) -> bool:
         if m == -3:
             return False
         if m >= 0:
-            return skin.keep_build(ctx.store["id"], pos, h, guess, vstart, vend, vidx, params)
+            skin.keep_build(row_of_id, ctx.store["id"], pos, h, guess, vstart, vend, vidx,
+                            params)
+            return True
         if m == -1:
             vstart, vend, vidx, no_d2 = skin.buffers(n, 2 * vidx.size)
         else:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from parsph.tree.groups import ZERO, candidate_distances2, row_on
+from parsph.tree.groups import ZERO, candidate_distances2, copy_coordinates
 from parsph.tree.kept_pairs import keep_row
 from parsph.tree.octree import min_image
 from parsph.tree.search import kth_neighbour_distance_guess
@@ -63,21 +63,21 @@ def skin_holds(pos, h, guess, x0, h0, g0, build_of_cur, period, grow, move) -> b
 
 @njit(cache=True)
 def kth_from_skin(pos, hp, kk, guess, coef, spread, vstart, vend, vidx, cur_of_build,
-                  build_of_cur, period, out, active, kstart, kend, kidx, kd2, start, end, nxt,
-                  leaf, box_lo, box_hi) -> int:
+                  build_of_cur, period, out, kstart, kend, kidx, kd2, start, end, nxt, leaf,
+                  box_lo, box_hi) -> int:
     """out[i] = the k-th-neighbour distance of particle i and its kept pairs in
     kidx/kd2[kstart[i]:kend[i]], as :func:`parsph.tree.kept_pairs.group_kth_keeping`
     (rows 0..n-1 of one rank, no ghosts), from the skin lists vidx[vstart[b]:vend[b]]
     of build row b = build_of_cur[i]. Returns the entries kept, -1 if kidx is full."""
     return _skin_range(ZERO, build_of_cur.size, ZERO, kidx.size, pos, hp, kk, guess, coef,
                        spread, vstart, vend, vidx, cur_of_build, build_of_cur, period, out,
-                       active, kstart, kend, kidx, kd2, start, end, nxt, leaf, box_lo, box_hi)
+                       kstart, kend, kidx, kd2, start, end, nxt, leaf, box_lo, box_hi)
 
 
 @njit(cache=True, parallel=True)
 def kth_from_skin_threaded(chunks, pos, hp, kk, guess, coef, spread, vstart, vend, vidx,
-                           cur_of_build, build_of_cur, period, out, active, kstart, kend, kidx,
-                           kd2, start, end, nxt, leaf, box_lo, box_hi) -> int:
+                           cur_of_build, build_of_cur, period, out, kstart, kend, kidx, kd2,
+                           start, end, nxt, leaf, box_lo, box_hi) -> int:
     """:func:`kth_from_skin` over ``chunks`` runs of rows at once, each keeping into its
     own share of kidx: the same pairs and distances."""
     n = build_of_cur.size
@@ -86,15 +86,15 @@ def kth_from_skin_threaded(chunks, pos, hp, kk, guess, coef, spread, vstart, ven
         r0, r1 = c * n // chunks, (c + 1) * n // chunks
         stop[c] = _skin_range(r0, r1, kidx.size * r0 // max(n, 1), kidx.size * r1 // max(n, 1),
                               pos, hp, kk, guess, coef, spread, vstart, vend, vidx,
-                              cur_of_build, build_of_cur, period, out, active, kstart, kend,
-                              kidx, kd2, start, end, nxt, leaf, box_lo, box_hi)
+                              cur_of_build, build_of_cur, period, out, kstart, kend, kidx,
+                              kd2, start, end, nxt, leaf, box_lo, box_hi)
     return stop.min() if stop.min() < 0 else stop.sum()
 
 
 @njit(cache=True)
 def _skin_range(r0, r1, m0, cap, pos, hp, kk, guess, coef, spread, vstart, vend, vidx,
-                cur_of_build, build_of_cur, period, out, active, kstart, kend, kidx, kd2,
-                start, end, nxt, leaf, box_lo, box_hi) -> int:
+                cur_of_build, build_of_cur, period, out, kstart, kend, kidx, kd2, start,
+                end, nxt, leaf, box_lo, box_hi) -> int:
     """The k-th distances and kept pairs of rows r0..r1-1, kept into kidx[m0:cap]."""
     most = 1
     for i in range(r0, r1):
@@ -108,15 +108,15 @@ def _skin_range(r0, r1, m0, cap, pos, hp, kk, guess, coef, spread, vstart, vend,
     heap = np.empty(most)
     m = m0
     for i in range(r0, r1):
-        kstart[i], kend[i] = m, m
-        if not row_on(active, i):
-            continue
         b = build_of_cur[i]
         e0 = vstart[b]
         nc = vend[b] - e0
         if m + nc > cap:
             return -1
-        ordered = _gather(pos, hp, vidx, e0, nc, cur_of_build, cj, cpos, ch)
+        ordered = _rows_now(vidx, e0, nc, cur_of_build, cj)
+        copy_coordinates(pos, cj, nc, cpos)
+        for c in range(nc):
+            ch[c] = hp[cj[c]]
         candidate_distances2(pos, i, cpos, nc, period, d2)
         m1 = keep_row(d2, cj, ch, nc, hp[i], guess[i], coef, spread, 0.0, kidx, kd2, m, flag)
         if not ordered:
@@ -136,9 +136,9 @@ def _skin_range(r0, r1, m0, cap, pos, hp, kk, guess, coef, spread, vstart, vend,
 
 
 @njit(cache=True, inline="always")
-def _gather(pos, hp, vidx, e0, nc, cur_of_build, cj, cpos, ch) -> bool:
-    """The rows now, coordinates and h of skin list entries e0..e0+nc-1, as contiguous
-    rows; whether the rows are still in ascending (key) order."""
+def _rows_now(vidx, e0, nc, cur_of_build, cj) -> bool:
+    """cj[:nc] = the rows now of skin list entries e0..e0+nc-1; whether they are still
+    in ascending (key) order."""
     ordered = True
     last = -1
     for c in range(nc):
@@ -146,10 +146,6 @@ def _gather(pos, hp, vidx, e0, nc, cur_of_build, cj, cpos, ch) -> bool:
         ordered &= j > last
         last = j
         cj[c] = j
-        cpos[0, c] = pos[j, 0]
-        cpos[1, c] = pos[j, 1]
-        cpos[2, c] = pos[j, 2]
-        ch[c] = hp[j]
     return ordered
 
 
@@ -212,17 +208,12 @@ class SkinLists:
         row_of_id[ids] = np.arange(ids.size)
         return row_of_id if np.count_nonzero(row_of_id >= 0) == ids.size else None
 
-    def keep_build(self, ids, pos, hp, guess, vstart, vend, vidx, params) -> bool:
-        """Adopt lists built at these positions and h; False if the ids cannot map rows
-        (:meth:`id_table`)."""
-        row_of_id = self.id_table(ids)
-        if row_of_id is None:
-            return False
+    def keep_build(self, row_of_id, ids, pos, hp, guess, vstart, vend, vidx, params) -> None:
+        """Adopt lists built at these positions and h (row_of_id: :meth:`id_table`)."""
         self.ids, self.row_of_id = ids.copy(), row_of_id
         self.x0, self.h0, self.g0 = pos.copy(), hp.copy(), guess.copy()
         self.vstart, self.vend, self.vidx, self.params = vstart, vend, vidx, params
         self.served = 0
-        return True
 
     def holds(self, ids, pos, hp, guess, period, params) -> tuple | None:
         """The row maps of :meth:`rows_now` if the lists serve this evaluation, else None."""
