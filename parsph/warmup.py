@@ -1,12 +1,15 @@
 """Compile (and cache) the numba kernels by running tiny versions of the
 scene variants: one specialisation per combination of active terms.
 
-numba compiles on one core, so on a machine with more the variants run in
-two processes at once: the hydro variants (the SPH loops) in one, the gravity
-variants (the tree walks) in the other. Kernels both need may compile twice,
-but numba and parsph write their caches atomically, and the two halves take
-about the same time. Under an MPI launcher (a rank must not start processes
-that initialise MPI again) the variants run one after the other."""
+numba compiles on one core, so on a machine with more the work runs in two
+processes at once, split by kernel rather than by scene where it can be: both
+halves share one cache, and a kernel one process has written the other loads
+instead of compiling it again. The hydro half starts with the SPH searches
+and loops (a 1D shock tube); the gravity half starts with what needs no
+smoothing lengths (the tree walk of a fixed-softening Plummer sphere, the
+multi-rank kernels), so that by the time it reaches the scenes with gas the
+searches are cached. Under an MPI launcher (a rank must not start processes
+that initialise MPI again) everything runs one after the other."""
 from __future__ import annotations
 
 import ctypes
@@ -39,14 +42,20 @@ VARIANTS = [
     ("plummer", ["initial.n=300", "run.max_steps=2", "gravity.h_grav=gradh"]),
     ("plummer", ["initial.n=100", "run.max_steps=2", "gravity.method=direct",
                  "gravity.softening=plummer"]),
+    # the tree walk alone: no smoothing lengths, so no neighbour search
+    ("plummer", ["initial.n=300", "run.max_steps=2", "gravity.softening=plummer"]),
 ]
+#: kernels compiled by calling them rather than by a run: the searches a short run may
+#: not reach (kept pairs and the plain searches they stand in for), and the ghost
+#: selection and subtree export that only a multi-rank run calls
+KERNEL_SETS = ("kept", "parallel")
 
 
-#: the two halves of VARIANTS: the hydro variants and the gravity variants (the gravity
-#: half starts with the Plummer variants, so the hydro half's grad-h Evrard, run last,
-#: finds the tree walks compiled). Both compile the searches and the density, so the
-#: two overlap: 80 and 70 s of compiling timed at once, 60 s of it the same kernels.
-PARTS = ([0, 1, 2, 3, 4, 5, 6, 10], [9, 11, 12, 7, 8])
+#: the two halves: every variant and kernel set once. Timed at once on a fresh cache
+#: (2026-12-21), the old split by scene (hydro variants | gravity variants) compiled the
+#: searches and the density in both halves; this one leaves the gravity half on the tree
+#: walk while the hydro half compiles them, and the halves end within a second or two.
+PARTS = ([0, "kept", 1, 2, 5, 6, 3, 10], [13, "parallel", 12, 9, 11, 7, 8, 4])
 #: environment variables that mark a process as a rank of an MPI launcher
 LAUNCHER_MARKS = ("OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE")
 
@@ -60,7 +69,7 @@ def warmup(verbose: bool = True, comm=None, jobs: int | None = None) -> float:
     if jobs > 1:
         _run_parts_at_once()
     else:
-        run_part(range(len(VARIANTS)), comm)
+        run_part(every_item(), comm)
     dt = time.perf_counter() - t0
     if verbose:
         how = f"in {jobs} processes" if jobs > 1 else "in one process"
@@ -74,25 +83,31 @@ def under_launcher() -> bool:
     return any(name in os.environ for name in LAUNCHER_MARKS)
 
 
-def run_part(indices, comm=None) -> None:
-    """Run the variants ``indices`` (and, with the first, the multi-rank kernels)."""
+def run_part(items, comm=None) -> None:
+    """Run the warm-up ``items``: indices of VARIANTS and names of KERNEL_SETS."""
     from parsph.parallel.domain import self_comm, world
 
     world()  # MPI is initialised (on import) before numba starts its threads
     from parsph.engine import Simulation
     from parsph.scene import load_scene
 
-    indices = list(indices)
     with tempfile.TemporaryDirectory() as tmp:
-        for i in indices:
-            name, sets = VARIANTS[i]
-            scene = load_scene(name, sets + ["run.snapshots=false"])
-            Simulation(scene, comm=comm or self_comm(), out_dir=tmp, quiet=True).run()
-    if 0 in indices:
-        from parsph.tree.kept_pairs import warm_kernels
+        for item in items:
+            if item == "kept":
+                from parsph.tree.kept_pairs import warm_kernels
 
-        warm_kernels()
-        _parallel_kernels()
+                warm_kernels()
+            elif item == "parallel":
+                _parallel_kernels()
+            else:
+                name, sets = VARIANTS[int(item)]
+                scene = load_scene(name, sets + ["run.snapshots=false"])
+                Simulation(scene, comm=comm or self_comm(), out_dir=tmp, quiet=True).run()
+
+
+def every_item() -> list:
+    """All of the warm-up, in one process's order."""
+    return [i for part in PARTS for i in part]
 
 
 def _run_parts_at_once() -> None:
@@ -130,8 +145,8 @@ def _parallel_kernels() -> None:
     on a tiny tree, so that a first `mpirun` does not compile them."""
     import numpy as np
 
-    from parsph.parallel.essential import export_walk
-    from parsph.parallel.halo import _group_max, mark_within
+    from parsph.parallel.essential import export_segments
+    from parsph.parallel.halo import _group_max, _summary, mark_within
     from parsph.physics.gravity_laws import node_moments
     from parsph.tree import build_tree, morton_keys, sort_order
     from parsph.tree.groups import groups_of_range
@@ -147,6 +162,7 @@ def _parallel_kernels() -> None:
     node_hmax(t.start, t.end, t.next, t.leaf, h, hmax)
     groups = groups_of_range(t.leaf, t.start, t.end, t.next, 0, 64, 16)
     reach = _group_max(groups, t.start, t.end, h)
+    _summary(groups, t.start, t.end, t.box_lo, t.box_hi, reach, 0.5 * h)
     glo, ghi = t.box_lo[groups].copy(), t.box_hi[groups].copy()
     mark = np.zeros(64, np.bool_)
     mark_within(pos, h, 0.5, glo, ghi, reach, t.start, t.end, t.next, t.leaf, t.box_lo,
@@ -154,11 +170,12 @@ def _parallel_kernels() -> None:
     hlo, hhi = node_hboxes(t.start, t.end, t.next, t.leaf, pos, h)
     M, com, Q, size = node_moments(t.start, t.end, t.next, t.leaf, t.box_lo, t.box_hi, pos,
                                    np.ones(64))
-    emit = np.empty(t.n_nodes, np.int64)
+    emit, top_of, rel = (np.empty(t.n_nodes, np.int64) for _ in range(3))
     opened = np.empty(t.n_nodes, np.bool_)
+    one = np.zeros(1, np.int64)
     for criterion in (0, 1):
-        export_walk(np.int64(0), t.next[0], t.next, t.leaf, hlo, hhi, M, com, size, glo, ghi,
-                    reach, reach, 0.25, criterion, 0.005, 1.0, emit, opened)
+        export_segments(one, one, t.next, t.leaf, hlo, hhi, M, com, size, glo, ghi, reach,
+                        reach, 0.25, criterion, 0.005, 1.0, emit, opened, top_of, rel)
 
 
 def _end_with_parent(parent: int) -> None:
@@ -175,4 +192,4 @@ def _end_with_parent(parent: int) -> None:
 
 if __name__ == "__main__":  # one part of a parallel warm-up: python -m parsph.warmup 0,1,2 PID
     _end_with_parent(int(sys.argv[2]))
-    run_part(int(i) for i in sys.argv[1].split(","))
+    run_part(i if i in KERNEL_SETS else int(i) for i in sys.argv[1].split(","))

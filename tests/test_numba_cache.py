@@ -36,7 +36,10 @@ def test_warmup_parts_cover_every_variant_once(monkeypatch):
     launcher runs them itself."""
     from parsph import warmup
 
-    assert sorted(i for part in warmup.PARTS for i in part) == list(range(len(warmup.VARIANTS)))
+    items = warmup.every_item()
+    variants = sorted(i for i in items if not isinstance(i, str))
+    assert variants == list(range(len(warmup.VARIANTS)))
+    assert sorted(i for i in items if isinstance(i, str)) == sorted(warmup.KERNEL_SETS)
     for name in warmup.LAUNCHER_MARKS:
         monkeypatch.delenv(name, raising=False)
     assert not warmup.under_launcher()

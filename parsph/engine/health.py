@@ -36,7 +36,10 @@ def first_non_finite(store: ParticleStore, own: slice):
 def check_finite(store: ParticleStore, domain: Domain, output) -> None:
     """Stop with a diagnosis and a diagnostic snapshot at the first non-finite value
     (collective: every rank stops)."""
-    found = [b for b in domain.allgather(first_non_finite(store, domain.owned)) if b is not None]
+    mine = first_non_finite(store, domain.owned)
+    if not domain.any(mine is not None):  # one flag per step; the details only on failure
+        return
+    found = [b for b in domain.allgather(mine) if b is not None]
     if found:
         name = found[0][0]
         count = sum(b[1] for b in found if b[0] == name)

@@ -255,7 +255,8 @@ class Simulation(ClockFace):
                             "normally")
         wall = time.perf_counter() - wall0
         steps_s = self.output.step_seconds
-        rate = n_updates / steps_s if steps_s > 0 else math.nan
+        # every rank's updates: the run's rate, not rank 0's share of it
+        rate = self.domain.sum(n_updates) / steps_s if steps_s > 0 else math.nan
         self.output.summary(wall, rate)
         return RunResult(self.clock.step_count, self.clock.t, wall, rate,
                          list(self.clock.dt_history), stopped)

@@ -61,8 +61,12 @@ class Ordering:
     def key_box(self, store: ParticleStore) -> tuple[np.ndarray, float]:
         """A cube every rank agrees on: the periodic box, or the bounding box."""
         pos = store["pos"]
-        lo = np.array([self.domain.min(float(pos[:, k].min(initial=np.inf))) for k in range(3)])
-        hi = np.array([self.domain.max(float(pos[:, k].max(initial=-np.inf))) for k in range(3)])
+        # one reduction: the smallest of (lo, -hi) over the ranks (negation is exact)
+        # (a column's min is 20x faster than numpy's min along axis 0 of an (n, 3) array)
+        ends = np.array([pos[:, k].min(initial=np.inf) for k in range(3)] +
+                        [-pos[:, k].max(initial=-np.inf) for k in range(3)])
+        ends = self.domain.reduce_array(ends, "min")
+        lo, hi = ends[:3], -ends[3:]
         for k in range(3):
             if self.period[k] > 0:
                 lo[k], hi[k] = self.box_lo[k], self.box_lo[k] + self.period[k]
@@ -98,13 +102,18 @@ class Ordering:
         return keys[order]
 
     def _migrate(self, store: ParticleStore, dest: np.ndarray) -> ParticleStore:
-        """Send every particle to the rank that owns its key (point to point)."""
+        """Send the particles whose key another rank now owns to it (all fields in one
+        message per rank pair); the rest stay. The row order does not matter: the
+        canonical sort that follows fixes it."""
         dom = self.domain
-        order = np.argsort(dest, kind="stable")
-        counts = np.bincount(dest, minlength=dom.size).astype(np.int64)
+        leaving = dest != dom.rank
+        order = np.flatnonzero(leaving)[np.argsort(dest[leaving], kind="stable")]
+        counts = np.bincount(dest[order], minlength=dom.size).astype(np.int64)
         recv = dom.alltoall_counts(counts)
-        moved = {k: dom.send_rows(v[order], counts, recv)
-                 for k, v in store.rows(slice(None)).items()}
-        store = ParticleStore.from_arrays(moved)
+        names = store.names
+        moved = dom.send_packed([store[k][order] for k in names], counts, recv)
+        stay = ~leaving
+        store = ParticleStore.from_arrays({k: np.concatenate([store[k][stay], m])
+                                           for k, m in zip(names, moved)})
         dom.n_own = store.n
         return store

@@ -234,11 +234,16 @@ class Decomposition:
         self.migrated_total = 0
         self.top: TopTree | None = None
 
-    def _rank_costs(self, keys, cost) -> np.ndarray:
+    def _rank_costs(self, keys, cost) -> tuple[np.ndarray, np.ndarray, int]:
+        """(every rank's cost under the current splitters, each own particle's rank
+        under them, how many particles change rank): one reduction."""
         edges = np.searchsorted(keys, self.splitters, side="left")
         cp = np.concatenate(([0], np.cumsum(cost)))
         b = np.concatenate(([0], edges, [keys.size]))
-        return self.domain.reduce_array((cp[b[1:]] - cp[b[:-1]]).astype(np.int64), "sum")
+        dest = np.searchsorted(self.splitters, keys, side="right")
+        mine = np.append(cp[b[1:]] - cp[b[:-1]], np.count_nonzero(dest != self.domain.rank))
+        sums = self.domain.reduce_array(mine.astype(np.int64), "sum")
+        return sums[:-1], dest, int(sums[-1])
 
     def update(self, keys: np.ndarray, cost: np.ndarray) -> np.ndarray:
         """Splitters and top tree for this step's (sorted, own) keys; returns the
@@ -246,9 +251,9 @@ class Decomposition:
         dom = self.domain
         P = dom.size
         cp = np.concatenate(([0], np.cumsum(cost))).astype(np.int64)
-        need = self.splitters is None
+        need, costs = self.splitters is None, None
         if not need:
-            costs = self._rank_costs(keys, cost)
+            costs, dest, migrated = self._rank_costs(keys, cost)
             need = costs.mean() > 0 and costs.max() / costs.mean() > self.threshold
         stats = None
         if not need:
@@ -261,12 +266,10 @@ class Decomposition:
             self.splitters = cut_sequence(front, P)
             self.rebalances += 1
             stats = cell_stats(dom, keys, cp, boundary_cells(self.splitters))
-        costs = self._rank_costs(keys, cost)
+            costs, dest, migrated = self._rank_costs(keys, cost)  # under the new splitters
         self.imbalance = float(costs.max() / costs.mean()) if costs.mean() > 0 else 1.0
         self.top = build_top_tree(stats, self.splitters, self.G)
-        dest = np.searchsorted(self.splitters, keys, side="right")
-        self.migrated = int(dom.reduce_array(np.array([np.count_nonzero(dest != dom.rank)],
-                                                      np.int64), "sum")[0])
+        self.migrated = migrated
         self.migrated_total += self.migrated
         return dest
 

@@ -88,6 +88,28 @@ def export_walk(r0, r1, nxt, leaf, hbox_lo, hbox_hi, M, com, size, tlo, thi, tre
     return k
 
 
+@njit(cache=True)
+def export_segments(own_top, roots, nxt, leaf, hbox_lo, hbox_hi, M, com, size, tlo, thi,
+                    treach, tamin, th2, criterion, alpha, G, emit, opened, top_of, rel):
+    """:func:`export_walk` of every own subtree against one receiver's top leaves,
+    the emitted nodes of all of them laid one after the other into emit (with
+    opened, the top leaf of their subtree in top_of and, in rel, the position in
+    their segment of the node after each); subtrees that emit only their accepted
+    root are left out (the receiver has their record). Returns the count."""
+    n = 0
+    for s in range(roots.size):
+        r0 = roots[s]
+        k = export_walk(r0, nxt[r0], nxt, leaf, hbox_lo, hbox_hi, M, com, size, tlo, thi,
+                        treach, tamin, th2, criterion, alpha, G, emit[n:], opened[n:])
+        if k == 1 and not opened[n]:
+            continue
+        seg = emit[n:n + k]
+        rel[n:n + k] = np.searchsorted(seg, nxt[seg])
+        top_of[n:n + k] = own_top[s]
+        n += k
+    return n
+
+
 def _ranges(first: np.ndarray, end: np.ndarray) -> np.ndarray:
     """The indices first[0]..end[0]-1, first[1]..end[1]-1, ... (no Python loop)."""
     counts = end - first
@@ -139,8 +161,9 @@ class GravityExchange:
     def _export(self, top, tl, every, f, roots, own_top, pos, mass, hg, hlo, hhi, M, com, Q,
                 size, theta, criterion, alpha, G, kernel):
         dom = self.domain
-        emit = np.empty(f.n_nodes, np.int64)
+        emit, top_of, rel = (np.empty(f.n_nodes, np.int64) for _ in range(3))
         opened = np.empty(f.n_nodes, np.bool_)
+        own_top, roots = np.asarray(own_top, np.int64), np.asarray(roots, np.int64)
         nodes, ints, parts = [], [], []
         cn, cp = np.zeros(dom.size, np.int64), np.zeros(dom.size, np.int64)
         owner_of_leaf = top.owner[tl]
@@ -152,23 +175,19 @@ class GravityExchange:
             thi = np.ascontiguousarray(theirs[:, NODE_REC + 3:NODE_REC + 6])
             treach = theirs[:, NODE_REC + 6].copy() if kernel else np.zeros(theirs.shape[0])
             tamin = theirs[:, NODE_REC + 7].copy()
-            for ti, r0 in zip(own_top, roots):
-                k = export_walk(r0, f.next[r0], f.next, f.leaf, hlo, hhi, M, com, size, tlo, thi,
-                                treach, tamin, theta * theta, criterion, alpha, G, emit, opened)
-                if k == 1 and not opened[0]:
-                    continue  # the receiver makes this pruned root from its record
-                idx = emit[:k].copy()
-                op = opened[:k]
-                kind = np.where(op, np.where(f.leaf[idx], WITH_PARTICLES, EXPANDED), PRUNED)
-                npart = np.where(kind == WITH_PARTICLES, f.end[idx] - f.start[idx], 0)
-                rel = np.searchsorted(idx, f.next[idx])
-                nodes.append(_node_records(idx, M, com, Q, hlo, hhi, size))
-                ints.append(np.column_stack([np.full(k, ti), rel, kind, npart]))
-                opened_leaves = idx[kind == WITH_PARTICLES]
-                sel = _ranges(f.start[opened_leaves], f.end[opened_leaves])
-                parts.append(np.column_stack([pos[sel], mass[sel], hg[sel]]))
-                cn[r] += k
-                cp[r] += sel.size
+            k = export_segments(own_top, roots, f.next, f.leaf, hlo, hhi, M, com, size, tlo,
+                                thi, treach, tamin, theta * theta, criterion, alpha, G, emit,
+                                opened, top_of, rel)
+            idx, op = emit[:k], opened[:k]
+            kind = np.where(op, np.where(f.leaf[idx], WITH_PARTICLES, EXPANDED), PRUNED)
+            npart = np.where(kind == WITH_PARTICLES, f.end[idx] - f.start[idx], 0)
+            nodes.append(_node_records(idx, M, com, Q, hlo, hhi, size))
+            ints.append(np.column_stack([top_of[:k], rel[:k], kind, npart]))
+            opened_leaves = idx[kind == WITH_PARTICLES]
+            sel = _ranges(f.start[opened_leaves], f.end[opened_leaves])
+            parts.append(np.column_stack([pos[sel], mass[sel], hg[sel]]))
+            cn[r] += k
+            cp[r] += sel.size
         cat = lambda xs, w, dt: np.concatenate(xs) if xs else np.empty((0, w), dt)  # noqa: E731
         return [(cat(nodes, NODE_REC, float), cn), (cat(ints, 4, np.int64), cn),
                 (cat(parts, 5, float), cp)]

@@ -82,18 +82,26 @@ def _group_max(groups, start, end, values):
     return out
 
 
+@njit(cache=True)
 def _summary(groups, start, end, box_lo, box_hi, reach, kernel_h) -> np.ndarray:
     """SUMMARY_BOXES rows (lo 3, hi 3, reach, kernel reach) covering the groups in
-    runs of consecutive groups (compact: groups come in Morton order); empty rows
-    have lo = +inf, hi = -inf and reach -1."""
+    runs of consecutive groups (compact: groups come in Morton order; the runs are
+    numpy's array_split of them); empty rows have lo = +inf, hi = -inf and reach -1."""
     out = np.empty((SUMMARY_BOXES, 8))
     out[:, 0:3], out[:, 3:6], out[:, 6:8] = np.inf, -np.inf, -1.0
-    hk = _group_max(groups, start, end, kernel_h)
-    for i, run in enumerate(np.array_split(np.arange(groups.size), SUMMARY_BOXES)):
-        if run.size:
-            g = groups[run]
-            out[i, 0:3], out[i, 3:6] = box_lo[g].min(axis=0), box_hi[g].max(axis=0)
-            out[i, 6], out[i, 7] = reach[run].max(), hk[run].max()
+    per, extra = divmod(groups.size, SUMMARY_BOXES)
+    j = 0  # the next group
+    for b in range(SUMMARY_BOXES):
+        for _ in range(per + (1 if b < extra else 0)):
+            g = groups[j]
+            for k in range(3):
+                out[b, k] = min(out[b, k], box_lo[g, k])
+                out[b, 3 + k] = max(out[b, 3 + k], box_hi[g, k])
+            out[b, 6] = max(out[b, 6], reach[j])
+            out[b, 7] = max(out[b, 7], 0.0)
+            for i in range(start[g], end[g]):
+                out[b, 7] = max(out[b, 7], kernel_h[i])
+            j += 1
     return out
 
 

@@ -139,3 +139,18 @@ def test_fast_stream_migrates(scene_name, tmp_path_factory):
     r = COMM.Get_rank()
     assert keys.size == 0 or (keys.astype(np.int64).min() >= sp[r]
                               and keys.astype(np.int64).max() < sp[r + 1])
+
+
+@pytest.mark.mpi(min_size=2)
+def test_run_rate_counts_every_ranks_updates(tmp_path_factory):
+    """The log's "particle updates/s" is the run's: every rank's updates over the
+    step time (it was rank 0's share alone, half the figure on two ranks)."""
+    tmp = tmp_path_factory.mktemp("rate") if COMM.rank == 0 else None
+    tmp = COMM.bcast(tmp)
+    scene = load_scene("box", ["initial.n=8", "run.max_steps=3", "hydro.n_neigh=20",
+                               "run.snapshots=false"])
+    sim = Simulation(scene, comm=COMM, out_dir=tmp / "run", quiet=True)
+    result = sim.run()
+    total = COMM.allreduce(sim.work["updates"])
+    assert total == 3 * 512 and sim.work["updates"] < total
+    assert result.updates_per_second * sim.output.step_seconds == pytest.approx(total, rel=1e-12)
