@@ -31,8 +31,6 @@ from typing import Callable
 
 import numpy as np
 from numba import njit
-from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 
 PressureFunction = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -117,6 +115,9 @@ class Adiabat:
     splines of u and ln P in x."""
 
     def __init__(self, pressure: PressureFunction, x: np.ndarray, u: np.ndarray) -> None:
+        from scipy.interpolate import CubicSpline  # here: every run imports this module,
+        # and scipy's ODE and spline packages take about half a second to load
+
         P = pressure(np.exp(x), u)[0]
         if not np.all(P > 0.0):
             raise NoModel("the EOS gives P <= 0 on the adiabat")
@@ -129,6 +130,8 @@ class Adiabat:
         """The adiabat through (rho_c, u_c): du/dx = P / rho from x_c = ln rho_c down
         past x_c + DEPTH and up to x_c + ln ABOVE_CENTRE, or to where the EOS's
         tables end."""
+        from scipy.integrate import solve_ivp
+
         def rhs(x, y):
             return [float(pressure(np.array([math.exp(x)]), y)[0][0]) * math.exp(-x)]
 

@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.special import gammainc
 
 CUBIC = 0
 GAUSSIAN = 1
@@ -32,6 +31,8 @@ def kernel_norm(kernel: int, dim: int) -> float:
     if kernel == CUBIC:
         return {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}[dim]
     if kernel == GAUSSIAN:
+        from scipy.special import gammainc  # here: scipy.special takes 0.2 s to load
+
         # fraction of the full Gaussian's mass inside q < 3 is P(d/2, 9)
         return 1.0 / (math.pi ** (dim / 2.0) * gammainc(dim / 2.0, GAUSS_CUT**2))
     raise ValueError(f"unknown kernel code {kernel}")
