@@ -21,6 +21,9 @@ from parsph.tree.neighbour_lists import (compact_lists, group_neighbour_lists,  
 from parsph.tree.octree import box_dist2, pair_dist2
 from parsph.tree.selection import _heapify, _sift_down, select_kth, select_near
 
+#: the radius growth of a search that found fewer than k candidates
+WIDEN = 1.3
+
 @njit(cache=True)
 def kth_neighbour_distance(pos, targets, k, start, end, nxt, leaf, box_lo, box_hi, period, out):
     """out[t] = distance from particle targets[t] to its k-th nearest *other* particle.
@@ -141,7 +144,7 @@ def kth_neighbour_distance_guess(pos, targets, k, guess, start, end, nxt, leaf, 
             if m >= cap:
                 r *= 0.75  # far too many candidates: shrink
             elif m < kk:
-                r *= 1.3 if m > 0 else 2.0
+                r *= WIDEN if m > 0 else 2.0
             else:
                 break
             retries += 1
@@ -252,9 +255,12 @@ def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, b
         m = _within(d2, cand, nc, i, rr, buf, flag)
     if m >= kk:
         return np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
-    res = np.empty(1)  # rare: the outskirts of a set
-    kth_neighbour_distance_guess(pos, np.array([i]), kk, guess[i - lo:i - lo + 1], start, end,
-                                 nxt, leaf, box_lo, box_hi, period, res)
+    # rare: the outskirts of a set. Fewer than kk lie within rr, so the search starts
+    # where its own widening from rr would (a pass at rr or below finds too few again)
+    res = np.empty(1)
+    r0 = np.array([WIDEN * max(rr, guess[i - lo])])
+    kth_neighbour_distance_guess(pos, np.array([i]), kk, r0, start, end, nxt, leaf, box_lo,
+                                 box_hi, period, res)
     return res[0]
 
 
