@@ -197,6 +197,13 @@ class GravityExchange:
                   size, got, every, tl) -> EssentialTree:
         rnodes, rints, rparts = got
         n_own = pos.shape[0]
+        if top.n_nodes == 1 and len(roots) == 1 and roots[0] == 0 and f.next[0] == f.n_nodes:
+            # one rank, one subtree under the top tree's only node: the serial layout is
+            # the forest itself (the walk only reads it; copying took 4 ms at 50,000)
+            return EssentialTree(f.start, f.end, f.next, f.leaf, np.zeros(f.n_nodes, np.bool_),
+                                 f.box_lo, f.box_hi, hlo, hhi, hgmax, M, com, Q, size, pos,
+                                 mass, hg, walk_groups(f.leaf, f.start, f.end, f.next, 0, n_own,
+                                                       GROUP_SIZE))
         seg_of_top = {}
         if rints.shape[0]:
             ti = rints[:, 0]
