@@ -24,6 +24,7 @@ from parsph.tree.selection import _heapify, _sift_down, select_kth, select_near
 #: the radius growth of a search that found fewer than k candidates
 WIDEN = 1.3
 
+
 @njit(cache=True)
 def kth_neighbour_distance(pos, targets, k, start, end, nxt, leaf, box_lo, box_hi, period, out):
     """out[t] = distance from particle targets[t] to its k-th nearest *other* particle.
