@@ -65,7 +65,7 @@ class RunResult:
     steps: int
     t: float
     wall: float
-    updates_per_second: float
+    updates_per_second: float  # every rank's particle updates per second of step time
     dt_history: list = field(default_factory=list)
     stopped: str = "end"  # or "signal": a checkpoint was written and the run stopped
 
