@@ -10,8 +10,8 @@ PHASES = ("tree", "smoothing", "neighbours", "density", "eos", "force", "gravity
 
 class Timers:
     """Seconds per phase, each booked once: a phase timed inside another (the ghost
-    exchange of the smoothing stage, the tree of the gravity walk) is taken out of
-    the enclosing one, so the shares of a run add up to at most 100%."""
+    exchange of the smoothing stage, the essential-tree exchange of the gravity walk)
+    is taken out of the enclosing one, so the shares of a run add up to at most 100%."""
 
     def __init__(self) -> None:
         self.total = {p: 0.0 for p in PHASES}
