@@ -9,7 +9,7 @@ from pair_drag import DragTerm, PairDrag
 from parsph.effects import register_effect, unregister_effect
 from parsph.engine import Simulation
 from parsph.kernels import kernel_dw
-from parsph.physics import pairloop
+from parsph.physics import pairloop, pairloop_files
 from parsph.scene import load_scene
 
 NOH = ["initial.n=600", "viscosity=off", "conductivity=off", "run.snapshots=false"]
@@ -107,7 +107,7 @@ def test_generated_loop_is_written_once_per_sources(tmp_path, monkeypatch):
     term module (here: the drag's, changed) gives another file, never stale code."""
     text, _ = pairloop.loop_source([DragTerm(1.0)])
     a = pairloop.sources_digest([DragTerm(1.0)])
-    monkeypatch.setattr(pairloop.inspect, "getsourcefile", lambda cls: str(tmp_path / "x.py"))
+    monkeypatch.setattr(pairloop_files.inspect, "getsourcefile", lambda cls: str(tmp_path / "x.py"))
     (tmp_path / "x.py").write_text("one")
     b = pairloop.sources_digest([DragTerm(1.0)])
     (tmp_path / "x.py").write_text("two")

@@ -25,6 +25,8 @@ from parsph.physics.pairloop import PairTerm
 class ConductivityTerm(PairTerm):
     """alpha_u v_sig,ij (u_i - u_j) F_ij / rho_ij in du_i/dt."""
 
+    mirrors = True
+    shared = ("rho_ij", "vsig")  # symmetric in i and j
     name = "conductivity"
     order = 20
     reads = neighbour_reads = ("u", "P", "rho", "mass")

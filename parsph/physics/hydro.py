@@ -34,6 +34,7 @@ from parsph.physics.pairloop import GRADH, PairTerm, fused_loop, ordered
 class PressureTerm(PairTerm):
     """The pressure force, and du/dt when the scene has an energy equation."""
 
+    mirrors = True
     name = "pressure"
     order = 0
     reads = ("pos", "vel", "h", "prho2")

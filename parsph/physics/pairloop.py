@@ -24,14 +24,16 @@ between runs and can never load code compiled from other sources.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import inspect
-import os
 import sys
 import textwrap
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, ClassVar
+
+import numpy as np
+
+from parsph.physics.pair_mirror import MIRROR_ARGS, mirror_blocks, target_parts
+from parsph.physics.pairloop_files import (_drop_stale, _import, _write_once, cache_folder,
+                                           sources_digest)
 
 #: the arguments every loop takes, before the terms' own
 COMMON = ("targets", "off", "idx", "pos", "vel", "mass", "h", "period", "dim", "norm", "kernel")
@@ -69,16 +71,20 @@ def pair_loop_threaded(chunks, ARGS):
 # selected divide where the selection discards them)
 @njit(cache=True, error_model="numpy")
 def pair_loop_range(t0, t1, ARGS):
+{run_start}
     for t in range(t0, t1):
         i = targets[t]
 {target_start}
-        for n in range(off[t], off[t + 1]):
+{load}
+        for n in range({first}, off[t + 1]):
             j = idx[n]
             if j == i:
                 continue
+{pair_start}
             dx, dy, dz = pair_offset(pos, i, j, period)
             r2 = dx * dx + dy * dy + dz * dz
             if r2 == 0.0:
+{coincident}
                 continue  # coincident particles: grad W vanishes by symmetry
             r = math.sqrt(r2)
 {geometry}
@@ -87,7 +93,7 @@ def pair_loop_range(t0, t1, ARGS):
             vz = vel[i, 2] - vel[j, 2]
             vdotr = vx * dx + vy * dy + vz * dz
 {pair}
-{accumulate}
+{other}
 {target_end}
 '''
 
@@ -110,6 +116,13 @@ class PairTerm:
     accumulates: ClassVar[tuple[str, ...]] = ()
     #: import lines the snippets need (inline helpers of the term's module)
     imports: ClassVar[tuple[str, ...]] = ()
+    #: whether j's term is i's text with the roles exchanged (parsph.physics.pair_mirror:
+    #: the snippets name the pair only through the loop's variables and arrays indexed
+    #: by i, j and t); a loop whose terms all do computes each pair once
+    mirrors: ClassVar[bool] = False
+    #: names its pair snippet sets that have the same bits from either side of the pair
+    #: (symmetric in i and j): j's side reads them instead of computing them again
+    shared: ClassVar[tuple[str, ...]] = ()
 
     def variant(self) -> tuple:  # the parameters that change the generated code
         return ()
@@ -166,7 +179,11 @@ def ordered(terms) -> tuple:
 
 
 def loop_source(terms) -> tuple[str, tuple[str, ...]]:
-    """The generated module text for ``terms`` (in loop order) and its argument names."""
+    """The generated module text for ``terms`` (in loop order) and its argument names.
+    When every term ``mirrors``, the loop computes each pair once (parsph.physics.pair_mirror)
+    and takes four arguments more: ``target_of`` (each row's target index, or -1) and
+    the scratch ``msum`` (targets x running sums), ``mcur`` and ``mgap`` (int64, per
+    target)."""
     terms = ordered(terms)
     names = list(COMMON)
     for term in terms:
@@ -177,16 +194,30 @@ def loop_source(terms) -> tuple[str, tuple[str, ...]]:
                            for s in (term.energy_statements() for term in terms) if s.strip())
     imports = sorted({line for term in terms for line in term.imports})
     geometry = next((g for g in (term.geometry() for term in terms) if g), PAIR_MEAN)
+    start = _block([term.target_start() for term in terms], 0)
+    pair = _block([term.pair() for term in terms]
+                  + [term.accumulate(momentum, energy, statements) for term in terms], 0)
+    slots = dict.fromkeys(("run_start", "load", "pair_start", "coincident", "other"), "")
+    slots["first"] = "off[t]"
+    if is_mirrored(terms):
+        names += list(MIRROR_ARGS)
+        imports.append("from parsph.physics.pair_mirror import NO_GAP")
+        slots.update(mirror_blocks(start, pair, {n for t in terms for n in t.shared}))
+    depth = {"run_start": 1, "load": 2, "pair_start": 3, "coincident": 4, "other": 3}
     text = HEADER.replace("ARGS", ", ".join(names)).format(
         names=", ".join(term.name for term in terms),
         imports="".join(line + "\n" for line in imports),
-        geometry=_block([geometry], 3),
-        target_start=_block([term.target_start() for term in terms], 2),
-        pair=_block([term.pair() for term in terms], 3),
-        accumulate=_block([term.accumulate(momentum, energy, statements) for term in terms], 3),
-        target_end=_block([term.target_end() for term in terms], 2))
+        geometry=_block([geometry], 3), target_start=textwrap.indent(start, " " * 8),
+        pair=textwrap.indent(pair, " " * 12), first=slots["first"],
+        target_end=_block([term.target_end() for term in terms], 2),
+        **{k: _block([slots[k]], d) for k, d in depth.items()})
     text = "\n".join(line.rstrip() for line in text.splitlines()) + "\n"
     return text, tuple(names)
+
+
+def is_mirrored(terms) -> bool:
+    """Whether the loop of ``terms`` computes each pair once: every term mirrors."""
+    return all(term.mirrors for term in terms)
 
 
 @dataclass(frozen=True)
@@ -201,6 +232,8 @@ class FusedLoop:
     #: for each term (in loop order), the positions in its params() of the arguments
     #: that no term before it gave
     plan: tuple[tuple[int, ...], ...]
+    #: the running sums per target of a loop that computes each pair once, else None
+    mirror_sums: int | None = None
 
     def run(self, ctx, common: tuple, terms: tuple) -> None:
         """Run over ctx.targets with the ``COMMON`` values and the current ``terms``
@@ -209,78 +242,22 @@ class FusedLoop:
         for term, take in zip(terms, self.plan):
             values = term.arguments(ctx)
             args += [values[k] for k in take]
+        args += self.mirror_arguments(common[0], common[3].shape[0])
         ctx.run_kernel(self.serial, self.threaded, *args)
+
+    def mirror_arguments(self, targets: np.ndarray, rows: int) -> list:
+        """The arguments a loop that computes each pair once takes after the terms'
+        (none for the others): each row's target index, and the scratch arrays."""
+        if self.mirror_sums is None:
+            return []
+        target_of = np.full(rows, -1, np.int64)
+        if np.all(targets[1:] > targets[:-1]):  # else no pair is mirrored: no run order
+            target_of[targets] = np.arange(targets.size)
+        return [target_of, np.empty((targets.size, self.mirror_sums)),
+                np.empty(targets.size, np.int64), np.empty(targets.size, np.int64)]
 
 
 _LOOPS: dict[tuple, FusedLoop] = {}
-_DIGEST: list[str] = []
-
-
-def cache_folder() -> Path:
-    """Where generated loops live: beside numba's own cache (``$NUMBA_CACHE_DIR``, or
-    parsph's ``__pycache__``), else ``~/.cache/parsph``."""
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if root:
-        return Path(root) / "parsph_pairloops"
-    here = Path(__file__).resolve().parents[1] / "__pycache__"
-    if os.access(here if here.exists() else here.parent, os.W_OK):
-        return here / "pairloops"
-    return Path.home() / ".cache" / "parsph" / "pairloops"
-
-
-def sources_digest(terms) -> str:
-    """A digest of what a generated loop inlines: parsph's sources (computed once) and
-    the module of each term (which may live outside the package)."""
-    from parsph.numba_cache import source_digest
-
-    if not _DIGEST:
-        _DIGEST.append(source_digest())
-    h = hashlib.sha1(_DIGEST[0].encode())
-    for term in terms:
-        path = inspect.getsourcefile(type(term))
-        if path and not Path(path).resolve().is_relative_to(Path(__file__).resolve().parents[1]):
-            h.update(Path(path).read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _write_once(path: Path, text: str) -> None:
-    """Create ``path`` with ``text`` unless it exists: ranks racing here leave one file
-    whose time stamp never changes (numba's cache index checks it)."""
-    if path.exists():
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    tmp.write_text(text)
-    try:
-        os.link(tmp, path)
-    except FileExistsError:
-        pass
-    finally:
-        tmp.unlink()
-
-
-def _drop_stale(folder: Path, digest: str) -> None:
-    """Delete generated loops of other sources, and numba's files for them."""
-    numba_dirs = [folder / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        name = f"{folder.name}_{hashlib.sha1(str(folder).encode()).hexdigest()}"
-        numba_dirs.append(Path(os.environ["NUMBA_CACHE_DIR"]) / name)
-    for f in folder.glob("pairloop_*.py"):
-        if not f.name.startswith(f"pairloop_{digest}_"):
-            for stale in [f] + [p for d in numba_dirs for p in d.glob(f"{f.stem}.*")]:
-                try:
-                    stale.unlink()
-                except OSError:
-                    pass  # another process got there first
-
-
-def _import(path: Path, name: str):
-    # registered before it runs: numba's cached code finds its module by this name
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def _plan(terms) -> tuple[tuple[int, ...], ...]:
@@ -312,7 +289,10 @@ def fused_loop(terms) -> FusedLoop:
             _write_once(path, text)
             _drop_stale(folder, digest)
         module = sys.modules.get(key) or _import(path, key)
+        sums = None
+        if is_mirrored(terms):
+            sums = len(target_parts(_block([t.target_start() for t in terms], 0))[0])
         loop = FusedLoop(names, text, key, module.pair_loop, module.pair_loop_threaded,
-                         _plan(terms))
+                         _plan(terms), sums)
         _LOOPS[memo] = loop
     return loop

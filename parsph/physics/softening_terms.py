@@ -23,6 +23,7 @@ from parsph.physics.pairloop import GRADH, PairTerm, fused_loop, ordered
 class SofteningTerm(PairTerm):
     """The grad-h softening correction, added to acc."""
 
+    mirrors = True
     name = "softening"
     order = 5
     reads = ("pos", "h", "zeta")

@@ -78,6 +78,7 @@ class ViscosityTerm(PairTerm):
     """Pi_ij of the force loop, with the Balsara switch and the reconstruction
     (variants of the code) when on."""
 
+    mirrors = True
     name = "viscosity"
     order = 10
     imports = ("from parsph.physics.viscosity import mg_viscosity, reconstructed_vdotr",)
@@ -88,6 +89,8 @@ class ViscosityTerm(PairTerm):
         self.alpha, self.beta, self.eta2 = float(alpha), float(beta), float(eta2)
         self.balsara = balsara
         self.eta_crit = eta_crit  # None: no reconstruction
+        # mu and Pi_ij are symmetric in i and j (the pair means, v_ij . x_ij, h_ij)
+        self.shared = ("mu", "pi_v", "approaching", "pi_ij") if eta_crit is None else ()
         extra = (("balsara",) if balsara else ()) + (("gradv",) if eta_crit is not None else ())
         self.reads = self.neighbour_reads = ("vel", "h", "cs", "rho") + extra
 
