@@ -39,24 +39,27 @@ GEOMETRY_MIRROR = {"i": "j", "j": "i", "t": "tj", "dx": "(-dx)", "dy": "(-dy)", 
 SHARED = ("r2", "r", "hij", "gw", "vdotr", "n", "tj", "paired")
 _NAME = re.compile(r"(?<![\w.])([A-Za-z_]\w*)")
 #: the loop's arguments after the terms' (parsph.physics.pairloop.FusedLoop.mirror_arguments)
-MIRROR_ARGS = ("target_of", "msum", "mcur", "mgap")
+MIRROR_ARGS = ("target_of", "msum", "mcur", "mgap", "mpre")
 #: a target whose every list entry is a target of the run
 NO_GAP = np.iinfo(np.int64).max
-#: per target of the run: nothing summed yet, and its first list entry below its own
-#: row that is no target of the run (no mirror can arrive in order from there on;
-#: entries above its row send none). When the run's rows are contiguous, only
-#: entries below its first row are such.
+#: per target of the run: its first list entries that are no targets of the run (rows
+#: below the run, ghosts), whose terms the loop's first phase adds before any mirror
+#: (``mpre``: where they end), and its next list entry below its own row that is no
+#: target of the run (``mgap``: no mirror can arrive in order from there on; entries
+#: above its row send none). When the run's rows are contiguous there is none such.
 RUN_START = """\
 whole = t1 > t0 and targets[t1 - 1] - targets[t0] == t1 - 1 - t0
 for t in range(t0, t1):
-    mcur[t] = off[t]
     mgap[t] = NO_GAP
 SUMS
+    mn = off[t]
+    while mn < off[t + 1] and target_of[idx[mn]] < t0:
+        mn += 1
+    mpre[t] = mn
+    mcur[t] = mn
     if whole:
-        if off[t] < off[t + 1] and idx[off[t]] < targets[t0]:
-            mgap[t] = idx[off[t]]
         continue
-    for mn in range(off[t], off[t + 1]):
+    for mn in range(mpre[t], off[t + 1]):
         mr = idx[mn]
         if mr >= targets[t]:
             break
@@ -129,8 +132,13 @@ def mirror_blocks(target_start: str, pair: str, shared: set[str]) -> dict[str, s
     body = "\n".join(before + [_mirror_statements(pair, shared, names, own)])
     return {
         "run_start": RUN_START.replace("SUMS\n", textwrap.indent(start + "\n", "    ")),
+        "phases": "2",
+        "skip": "if phase == 0 and mpre[t] == off[t]:\n    continue",
         "load": "\n".join(f"{s} = msum[t, {k}]" for k, s in enumerate(names)),
-        "first": "mcur[t]",
+        "first": "off[t] if phase == 0 else mcur[t]",
+        "last": "mpre[t] if phase == 0 else off[t + 1]",
+        "save": "if phase == 0:\n" + "".join(f"    msum[t, {k}] = {s}\n" for k, s in enumerate(names))
+                + "    continue",
         "pair_start": "tj = target_of[j]\npaired = tj > t and tj < t1 and i < mgap[tj]",
         "coincident": "if paired:\n    mcur[tj] += 1",
         "other": "if paired:\n    mcur[tj] += 1\n" + textwrap.indent(body.strip("\n"), "    "),

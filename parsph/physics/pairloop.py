@@ -72,28 +72,31 @@ def pair_loop_threaded(chunks, ARGS):
 @njit(cache=True, error_model="numpy")
 def pair_loop_range(t0, t1, ARGS):
 {run_start}
-    for t in range(t0, t1):
-        i = targets[t]
+    for phase in range({phases}):
+        for t in range(t0, t1):
+            i = targets[t]
+{skip}
 {target_start}
 {load}
-        for n in range({first}, off[t + 1]):
-            j = idx[n]
-            if j == i:
-                continue
+            for n in range({first}, {last}):
+                j = idx[n]
+                if j == i:
+                    continue
 {pair_start}
-            dx, dy, dz = pair_offset(pos, i, j, period)
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 == 0.0:
+                dx, dy, dz = pair_offset(pos, i, j, period)
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 == 0.0:
 {coincident}
-                continue  # coincident particles: grad W vanishes by symmetry
-            r = math.sqrt(r2)
+                    continue  # coincident particles: grad W vanishes by symmetry
+                r = math.sqrt(r2)
 {geometry}
-            vx = vel[i, 0] - vel[j, 0]
-            vy = vel[i, 1] - vel[j, 1]
-            vz = vel[i, 2] - vel[j, 2]
-            vdotr = vx * dx + vy * dy + vz * dz
+                vx = vel[i, 0] - vel[j, 0]
+                vy = vel[i, 1] - vel[j, 1]
+                vz = vel[i, 2] - vel[j, 2]
+                vdotr = vx * dx + vy * dy + vz * dz
 {pair}
 {other}
+{save}
 {target_end}
 '''
 
@@ -197,19 +200,21 @@ def loop_source(terms) -> tuple[str, tuple[str, ...]]:
     start = _block([term.target_start() for term in terms], 0)
     pair = _block([term.pair() for term in terms]
                   + [term.accumulate(momentum, energy, statements) for term in terms], 0)
-    slots = dict.fromkeys(("run_start", "load", "pair_start", "coincident", "other"), "")
-    slots["first"] = "off[t]"
+    slots = dict.fromkeys(("run_start", "skip", "load", "pair_start", "coincident", "other",
+                           "save"), "")
+    slots.update(phases="1", first="off[t]", last="off[t + 1]")
     if is_mirrored(terms):
         names += list(MIRROR_ARGS)
         imports.append("from parsph.physics.pair_mirror import NO_GAP")
         slots.update(mirror_blocks(start, pair, {n for t in terms for n in t.shared}))
-    depth = {"run_start": 1, "load": 2, "pair_start": 3, "coincident": 4, "other": 3}
+    depth = {"run_start": 1, "skip": 3, "load": 3, "pair_start": 4, "coincident": 5,
+             "other": 4, "save": 3}
     text = HEADER.replace("ARGS", ", ".join(names)).format(
         names=", ".join(term.name for term in terms),
         imports="".join(line + "\n" for line in imports),
-        geometry=_block([geometry], 3), target_start=textwrap.indent(start, " " * 8),
-        pair=textwrap.indent(pair, " " * 12), first=slots["first"],
-        target_end=_block([term.target_end() for term in terms], 2),
+        geometry=_block([geometry], 4), target_start=textwrap.indent(start, " " * 12),
+        pair=textwrap.indent(pair, " " * 16), phases=slots["phases"], first=slots["first"],
+        last=slots["last"], target_end=_block([term.target_end() for term in terms], 3),
         **{k: _block([slots[k]], d) for k, d in depth.items()})
     text = "\n".join(line.rstrip() for line in text.splitlines()) + "\n"
     return text, tuple(names)
@@ -253,8 +258,8 @@ class FusedLoop:
         target_of = np.full(rows, -1, np.int64)
         if np.all(targets[1:] > targets[:-1]):  # else no pair is mirrored: no run order
             target_of[targets] = np.arange(targets.size)
-        return [target_of, np.empty((targets.size, self.mirror_sums)),
-                np.empty(targets.size, np.int64), np.empty(targets.size, np.int64)]
+        return [target_of, np.empty((targets.size, self.mirror_sums))] + [
+            np.empty(targets.size, np.int64) for _ in range(3)]
 
 
 _LOOPS: dict[tuple, FusedLoop] = {}
