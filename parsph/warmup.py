@@ -51,11 +51,12 @@ VARIANTS = [
 KERNEL_SETS = ("kept", "parallel")
 
 
-#: the two halves: every variant and kernel set once. Timed at once on a fresh cache
-#: (2026-12-21), the old split by scene (hydro variants | gravity variants) compiled the
-#: searches and the density in both halves; this one leaves the gravity half on the tree
-#: walk while the hydro half compiles them, and the halves end within a second or two.
-PARTS = ([0, "kept", 1, 2, 5, 6, 3, 10], [13, "parallel", 12, 9, 11, 7, 8, 4])
+#: the two halves: every variant and kernel set once, ordered so that the two processes
+#: seldom compile the same kernel at the same moment (numba's compile events replayed on
+#: one shared cache chose it; cold warm-ups in turn with the order before, which had the
+#: gravity half reach the k-th searches while the hydro half compiled them: 30.2 s
+#: against 32.6 s and 33.0 s against 37.0 s, 2026-12-21)
+PARTS = ([6, 5, 1, 0, 2, 7, 4, 3, "kept"], [13, 9, 11, "parallel", 8, 10, 12])
 #: environment variables that mark a process as a rank of an MPI launcher
 LAUNCHER_MARKS = ("OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE")
 

@@ -258,7 +258,7 @@ class BlockLeapfrog:
         with run.timers("integrate"):
             kick_rows(s["vel"], s["acc"], rows, half)
             if self.energy:
-                kick_rows(s["u"], s["du"], rows, half)
+                kick_rows(s["u"].reshape(-1, 1), s["du"].reshape(-1, 1), rows, half)
 
     def _predict(self, run, now: int, tick: float) -> None:
         """vpred, upred: every particle at tick ``now`` from its half-step values."""
@@ -267,7 +267,8 @@ class BlockLeapfrog:
             tb, te = s["tick_begin"], s["tick_end"]
             predict_all(s["vel"], s["acc"], tb, te, now, tick, s["vpred"])
             if self.energy:
-                predict_all(s["u"], s["du"], tb, te, now, tick, s["upred"])
+                predict_all(s["u"].reshape(-1, 1), s["du"].reshape(-1, 1), tb, te, now, tick,
+                            s["upred"].reshape(-1, 1))
 
     def _after_substep(self, run, active: np.ndarray, tick: float) -> None:
         """The effects' hooks for the particles whose steps just ended."""

@@ -104,7 +104,9 @@ def export_segments(own_top, roots, nxt, leaf, hbox_lo, hbox_hi, M, com, size, t
         if k == 1 and not opened[n]:
             continue
         seg = emit[n:n + k]
-        rel[n:n + k] = np.searchsorted(seg, nxt[seg])
+        found = np.searchsorted(seg, nxt[seg])
+        for c in range(k):  # a loop: a slice assignment compiles numba's shape-error text
+            rel[n + c] = found[c]
         top_of[n:n + k] = own_top[s]
         n += k
     return n

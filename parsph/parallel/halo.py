@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from parsph.tree.octree import _gap_periodic, box_dist2, node_hmax
-from parsph.tree.groups import groups_of_range
+from parsph.tree.groups import ZERO, groups_of_range
 
 #: particles per receiving box
 HALO_GROUP = 256
@@ -56,7 +56,7 @@ def mark_within(pos, h, coef, glo, ghi, reach, start, end, nxt, leaf, box_lo, bo
     box g below reach[g] + coef h[j]."""
     nn = start.size
     for g in range(glo.shape[0]):
-        node = 0
+        node = ZERO
         while node < nn:
             r = reach[g] + coef * hmax[node]
             if _box_gap2(glo, ghi, g, box_lo, box_hi, node, period) >= r * r:

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from parsph.kernels import dw_shape, w_shape
+from parsph.tree.groups import ZERO
 from parsph.tree.octree import pair_offset
 
 #: relative tolerance on h (gravity-only scenes; [hydro] h_tolerance otherwise)
@@ -71,7 +72,7 @@ def solve_h(targets, off, idx, pos, mass, h0, reach, eta, dim, norm, kernel, sup
     ms = np.empty(most)
     for t in range(targets.size):
         i = targets[t]
-        nc = 0
+        nc = ZERO
         for n in range(off[t], off[t + 1]):
             j = idx[n]
             dx, dy, dz = pair_offset(pos, i, j, period)

@@ -14,7 +14,7 @@ from numba import njit
 from parsph.tree.octree import min_image, span_box_dist2
 
 #: particles per walk group, of the neighbour walks and of the gravity walks alike
-GROUP_SIZE = 64
+GROUP_SIZE = np.int64(64)  # int64: a literal global would type as Literal[int](64)
 #: the row flags that mean "every row" (no block-step subset): an empty array, so that
 #: the searches take one array type and compile once for both cases (do not write to it)
 ALL_ROWS = np.zeros(0, np.uint8)

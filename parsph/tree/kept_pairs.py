@@ -103,7 +103,7 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
             kend[i - lo] = m
         if not any_active(active, a - lo, b - lo):
             continue
-        hg = group_box(pos, hp, 0, active, a, b, lo, glo, ghi)
+        hg = group_box(pos, hp, ZERO, active, a, b, lo, glo, ghi)
         rg = group_box(pos, guess, lo, active, a, b, lo, glo, ghi)
         # every particle within rg of the group (the k-th search) and within the kept
         # pair reach of one of its targets
@@ -122,7 +122,7 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
                 rr = group_box(pos, guess, lo, active, r0, r1, lo, rlo, rhi)
                 if rr == 0.0:
                     continue  # no active row in this run
-                hr = group_box(pos, hp, 0, active, r0, r1, lo, rlo, rhi)
+                hr = group_box(pos, hp, ZERO, active, r0, r1, lo, rlo, rhi)
                 ns = run_candidates(cpos, cand, ch, nc, rlo, rhi, rr, coef, hr, spread, skin,
                                     period, flag, rcand, rcpos, rch)
                 cs, ps, hs = rcand, rcpos, rch

@@ -28,7 +28,8 @@ def compact_lists(off, idx, rows):
     for t in range(rows.size):
         a = off[rows[t]]
         n = off[rows[t] + 1] - a
-        out_idx[out_off[t]:out_off[t] + n] = idx[a:a + n]
+        for k in range(n):  # a loop: a slice assignment compiles numba's shape-error text
+            out_idx[out_off[t] + k] = idx[a + k]
     return out_off, out_idx
 
 
@@ -117,7 +118,7 @@ def _lists_of_groups(groups, g0, g1, pos, h, lo, hi, half, start, end, nxt, leaf
             for i in range(a, b):
                 off[i - lo] = m
             continue
-        hg = group_box(pos, h, 0, active, a, b, lo, glo, ghi)
+        hg = group_box(pos, h, ZERO, active, a, b, lo, glo, ghi)
         nc = gather_candidates(glo, ghi, 0.0, half, hg, hmax, start, end, nxt, leaf, box_lo,
                                box_hi, period, cand, spread, NO, 0.0)
         if nc < 0:
