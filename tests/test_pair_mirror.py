@@ -110,3 +110,37 @@ def test_the_mirror_exchanges_the_roles():
         "f_m = mass[i] * (poi_m * gwj + zeta[i] * gwi)",
         "msum[tj, 0] -= f_m * (-dx)",
         "msum[tj, 1] = max(msum[tj, 1], mu)"]
+
+
+@pytest.mark.parametrize("scene,sets", [
+    ("sedov", ["initial.n=10", "integrator.block_levels=3"]),  # a lattice: pairs at the edge
+    ("evrard", ["initial.n=500"]),
+])
+def test_runs_hand_the_loop_reciprocal_lists(scene, sets, monkeypatch, tmp_path):
+    """Every list the force loop gets is in row order and reciprocal among its targets
+    (a pair at the exact edge of the test is in both lists or in neither)."""
+    from parsph.prepare import simulation
+    from parsph.scene import load_scene
+
+    seen = []
+    run_loop = pairloop.FusedLoop.run
+
+    def checked(self, ctx, common, terms):
+        targets, off, idx = common[0], common[1], common[2]
+        rows = np.repeat(targets, np.diff(off))
+        assert np.all(np.diff(targets) > 0)
+        assert np.all(np.diff(idx)[np.diff(rows) == 0] > 0)
+        target = np.zeros(common[3].shape[0], bool)
+        target[targets] = True
+        both = target[idx] & (rows != idx)
+        pairs = set(zip(rows[both].tolist(), idx[both].tolist()))
+        seen.append(all((j, i) in pairs for i, j in pairs))
+        return run_loop(self, ctx, common, terms)
+
+    monkeypatch.setattr(pairloop.FusedLoop, "run", checked)
+    sim = simulation(load_scene(scene, sets + ["run.snapshots=false", "run.t_end=1e9"]),
+                     out_dir=str(tmp_path), quiet=True)
+    sim.initialise()
+    for _ in range(4):
+        sim.step()
+    assert len(seen) >= 5 and all(seen)

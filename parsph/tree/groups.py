@@ -18,6 +18,10 @@ GROUP_SIZE = np.int64(64)  # int64: a literal global would type as Literal[int](
 #: the row flags that mean "every row" (no block-step subset): an empty array, so that
 #: the searches take one array type and compile once for both cases (do not write to it)
 ALL_ROWS = np.zeros(0, np.uint8)
+#: the gathers reach this much further than their tests: a box gap is rounded otherwise
+#: than a pair's minimum-image distance, and a pair at the exact edge of the test must
+#: not be missed from one side only (the lists are symmetric: parsph.physics.pair_mirror)
+GATHER_MARGIN = 1.0 + 1e-9
 #: the first index of a whole-range call: numba types it int64, where a literal 0 would
 #: be Literal[int](0) and compile the range kernel a second time for the threaded callers
 ZERO = np.int64(0)
@@ -74,6 +78,7 @@ def gather_candidates(glo, ghi, rfix, coef, hg, hmax, start, end, nxt, leaf, box
     while node < nn:
         pair = coef * (hg + hmax[node] + spread * abs(hg - hmax[node]))
         reach = (max(rfix, pair) if either else rfix + pair) + skin * (hg + hmax[node])
+        reach *= GATHER_MARGIN
         if span_box_dist2(glo, ghi, box_lo, box_hi, node, period) >= reach * reach:
             node = nxt[node]
         elif leaf[node]:
