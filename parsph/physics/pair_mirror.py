@@ -6,12 +6,16 @@ its list in list order. The lists are symmetric and in row order
 pair (i, j) whose j is a later target of the same run can be computed once, at
 i: the loop adds i's term, and j's term into j's running sums (``msum[tj]`` for
 j = targets[tj]), provided every entry of j's list before i was summed already.
-That holds while i lies below j's first entry that is no target of the run
-(``mgap[tj]``: a ghost, an inactive row, a row of another thread's run, which
-add nothing to j before j's own turn). When the run reaches j it continues after
-the entries summed so far (``mcur[tj]``): every target still receives exactly its
-own terms in its own list order, so the bits are those of the loop that visits
-every pair from both sides (``tools/run_hashes.py`` and ``tests/test_pair_mirror.py``).
+The entries of j's list before its first target of the run (rows below the run,
+leading ghosts) are summed in a first pass over the run (``mpre[tj]``: where
+they end); after that the condition holds while i lies below j's next entry
+that is no target of the run (``mgap[tj]``: a ghost, an inactive row, which add
+nothing to j before j's own turn). When the run reaches j it continues after
+the entries summed so far (``mcur[tj]``): every target still receives exactly
+its own terms in its own list order, so the bits are those of the loop that
+visits every pair from both sides (``tools/run_hashes.py`` and
+``tests/test_pair_mirror.py``). Pairs across runs (of other threads) and with
+ghosts are computed from both sides, as before.
 
 j's term is the text of i's term with the roles exchanged (:func:`mirrored`):
 i and j swapped, the pair offset and velocity difference negated (exact:
@@ -38,7 +42,7 @@ GEOMETRY_MIRROR = {"i": "j", "j": "i", "t": "tj", "dx": "(-dx)", "dy": "(-dy)", 
 #: names of the loop the mirror must not rename (the same from either side)
 SHARED = ("r2", "r", "hij", "gw", "vdotr", "n", "tj", "paired")
 _NAME = re.compile(r"(?<![\w.])([A-Za-z_]\w*)")
-#: the loop's arguments after the terms' (parsph.physics.pairloop.FusedLoop.mirror_arguments)
+#: the loop's arguments after the terms' (see FusedLoop.mirror_arguments)
 MIRROR_ARGS = ("target_of", "msum", "mcur", "mgap", "mpre")
 #: a target whose every list entry is a target of the run
 NO_GAP = np.iinfo(np.int64).max
@@ -111,11 +115,11 @@ def _mirror_statements(pair: str, shared: set[str], sums: list[str], own: list[s
     then reads as they are)."""
     out = []
     for stmt in ast.parse(pair).body:
-        targets = [t for node in ast.walk(stmt) if isinstance(node, ast.Name)
-                   and isinstance(node.ctx, ast.Store) for t in (node.id,)]
+        text = ast.unparse(stmt)
+        targets = _assigned(text)
         if targets and all(t in shared for t in targets):
             continue
-        out.append(mirrored(ast.unparse(stmt), sums, own))
+        out.append(mirrored(text, sums, own))
     return "\n".join(out)
 
 
@@ -137,7 +141,8 @@ def mirror_blocks(target_start: str, pair: str, shared: set[str]) -> dict[str, s
         "load": "\n".join(f"{s} = msum[t, {k}]" for k, s in enumerate(names)),
         "first": "off[t] if phase == 0 else mcur[t]",
         "last": "mpre[t] if phase == 0 else off[t + 1]",
-        "save": "if phase == 0:\n" + "".join(f"    msum[t, {k}] = {s}\n" for k, s in enumerate(names))
+        "save": "if phase == 0:\n"
+                + "".join(f"    msum[t, {k}] = {s}\n" for k, s in enumerate(names))
                 + "    continue",
         "pair_start": "tj = target_of[j]\npaired = tj > t and tj < t1 and i < mgap[tj]",
         "coincident": "if paired:\n    mcur[tj] += 1",

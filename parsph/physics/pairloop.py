@@ -19,7 +19,10 @@ follow the energy update (they may add to ``dui``, the target's du/dt).
 The generated module is written once, under a cache folder, named by a hash of
 its text and of the sources it inlines (all of parsph and each term's module),
 and imported from there, so that numba's ``cache=True`` keeps its machine code
-between runs and can never load code compiled from other sources.
+between runs and can never load code compiled from other sources
+(parsph.physics.pairloop_files). When every term allows it, the loop computes each
+pair once and keeps every particle's sum in its list order
+(parsph.physics.pair_mirror).
 """
 from __future__ import annotations
 
@@ -184,9 +187,9 @@ def ordered(terms) -> tuple:
 def loop_source(terms) -> tuple[str, tuple[str, ...]]:
     """The generated module text for ``terms`` (in loop order) and its argument names.
     When every term ``mirrors``, the loop computes each pair once (parsph.physics.pair_mirror)
-    and takes four arguments more: ``target_of`` (each row's target index, or -1) and
-    the scratch ``msum`` (targets x running sums), ``mcur`` and ``mgap`` (int64, per
-    target)."""
+    and takes the arguments ``MIRROR_ARGS`` more: ``target_of`` (each row's target
+    index, or -1) and the scratch ``msum`` (targets x running sums), ``mcur``, ``mgap``
+    and ``mpre`` (int64, per target)."""
     terms = ordered(terms)
     names = list(COMMON)
     for term in terms:
