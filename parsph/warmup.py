@@ -5,7 +5,7 @@ numba compiles on one core, so on a machine with more the work runs in two
 processes at once, split by kernel rather than by scene where it can be: both
 halves share one cache, and a kernel one process has written the other loads
 instead of compiling it again. The hydro half starts with the SPH searches
-and loops (a 1D shock tube); the gravity half starts with what needs no
+and loops (a small periodic box); the gravity half starts with what needs no
 smoothing lengths (the tree walk of a fixed-softening Plummer sphere, the
 multi-rank kernels), so that by the time it reaches the scenes with gas the
 searches are cached. Under an MPI launcher (a rank must not start processes

@@ -82,21 +82,26 @@ def test_stopped_warmup_leaves_no_compiling_process(tmp_path, sig):
 def test_kernels_compile_once_for_all_their_callers(tmp_path):
     """All rows and block-step subsets, every set of optional density outputs, and the
     serial and threaded callers share one compiled signature of each big kernel (a
-    None flag array, a literal 0 or an optional output used to compile it again).
+    None flag array, a literal 0 or 64, an optional output or a 1-d u beside 2-d
+    velocities used to compile it again).
     An empty cache of its own: kernels loaded with their cached callers list none."""
     code = """
 import numpy as np
 from parsph import warmup
-from parsph.physics import density, gravity_sums
-from parsph.tree import kept_pairs, selection, skin_lists
-warmup.run_part([3, 8, 10])
+from parsph.integrate import block_arrays
+from parsph.parallel import halo
+from parsph.physics import density, gradh, gravity_sums
+from parsph.tree import groups, kept_pairs, selection, skin_lists
+warmup.run_part([3, 8, 10, "parallel"])
 kernels = [density._density_sum_range, density._optional_terms, kept_pairs._keep_of_groups,
            gravity_sums._walk_range, gravity_sums._sum_group, selection.select_kth,
-           selection.select_near, skin_lists._skin_range]
+           selection.select_near, skin_lists._skin_range, groups.group_box,
+           groups.groups_of_range, gradh._newton, halo._box_gap2, block_arrays.kick_rows,
+           block_arrays.predict_all]
 print(' '.join(str(len(k.signatures)) for k in kernels))
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=600, env=env)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.split()[-8:] == ["1"] * 8, p.stdout
+    assert p.stdout.split()[-14:] == ["1"] * 14, p.stdout
