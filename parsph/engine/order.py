@@ -42,7 +42,7 @@ class Ordering:
         self.period = np.array([d.box_hi[k] - d.box_lo[k] if d.periodic[k] else 0.0
                                 for k in range(3)])
         self.box_lo = np.array(d.box_lo, dtype=float)
-        self.leaf_size = scene.hydro.leaf_size if scene.hydro else 8
+        self.leaf_size = scene.leaf_size
         # gravity without smoothing lengths: the walk must not widen nodes by h
         self.zero_hmax = scene.gravity is not None and not scene.needs_h
         # no rank boundary may cut a tree leaf or a gravity walk group

@@ -37,6 +37,15 @@ class Scene:
         return 0
 
     @property
+    def leaf_size(self) -> int:
+        """Particles per tree leaf: [hydro]'s, else [gravity]'s (a walk of gravity alone
+        visits fewer, fuller leaves: a Plummer sphere's leaves of at most 8 held 3 on
+        average)."""
+        if self.hydro is not None:
+            return self.hydro.leaf_size
+        return self.gravity.leaf_size if self.gravity is not None else 8
+
+    @property
     def needs_h(self) -> bool:
         """Smoothing lengths are computed: for hydro, or for kernel-softened gravity."""
         g = self.gravity

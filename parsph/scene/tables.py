@@ -163,6 +163,8 @@ class GravityParams:
     alpha: float = param(0.0025, "tolerance of the relative criterion", min=0.0,
                          min_exclusive=True)
     quadrupole: bool = param(True, "add node quadrupoles to the monopoles")
+    leaf_size: int = param(16, "particles per tree leaf when there is no [hydro] (with it, "
+                           "hydro.leaf_size)", min=1)
 
 
 @dataclass(frozen=True)

@@ -256,10 +256,14 @@ def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, b
         m = _within(d2, cand, nc, i, rr, buf, flag)
     if m >= kk:
         return np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
-    # rare: the outskirts of a set. Fewer than kk lie within rr, so the search starts
-    # where its own widening from rr would (a pass at rr or below finds too few again)
+    # rare: the outskirts of a set, fewer than kk within rr. The kk-th nearest of all
+    # the candidates bounds the answer: a search to that bound settles it in one walk,
+    # smaller than one from WIDEN rr (half the time in a Plummer sphere)
     res = np.empty(1)
     r0 = np.array([WIDEN * max(rr, guess[i - lo])])
+    m = _within(d2, cand, nc, i, np.inf, buf, flag)
+    if m >= kk:
+        r0[0] = np.sqrt(select_kth(buf, m, kk - 1, heap)) * (1.0 + 1e-12)
     kth_neighbour_distance_guess(pos, np.array([i]), kk, r0, start, end, nxt, leaf, box_lo,
                                  box_hi, period, res)
     return res[0]
