@@ -98,6 +98,13 @@ def test_select_near_is_exact_inside_and_outside_its_band():
             near = np.sqrt(want) * 1.05 * np.array([1.0, 1.003, 0.99, 1.015, 1.03])
             for guess in list(near) + [0.1, 2.0]:
                 assert select_near(a.copy(), m, k, guess, band, heap) == want
+    # squared distances of a uniform density, last step's answer far off: the band
+    # around the estimate from the count inside the guess holds the answer
+    for m, k in ((60, 49), (300, 49), (80, 10)):
+        r2 = rng.uniform(size=m) ** (2 / 3)
+        want = np.sort(r2)[k]
+        for guess in (1.0, 1.2, 0.9 * np.sqrt(want)):
+            assert select_near(r2.copy(), m, k, guess, band, heap) == want
 
 
 def _final_fields(name, sets_, keep, monkeypatch, tmp_path):

@@ -50,23 +50,37 @@ def select_kth(buf, m, k, heap):
     return sign * heap[0]
 
 
-#: the bands around last step's k-th distance that settle most selections, the narrow
-#: one first (about 5 values of the box's 58 inside it, 16 inside the wide one; a
-#: selection there took 14 ms for 64,000 particles against 24): a search radius
-#: guess is GUESS_MARGIN above that distance (SmoothingLength's 2.1 h against 2 h)
+#: the bands that settle most selections: a narrow one around last step's k-th distance
+#: (about 5 of the box's 58 values inside it; it settles every row of the box), then one
+#: around this step's estimate from the count inside the guess, then a wide one around
+#: last step's. A search radius guess is GUESS_MARGIN above last step's distance
+#: (SmoothingLength's 2.1 h against 2 h). In a Plummer sphere, whose particles move half
+#: an h a step, the narrow band settles 14% of the rows; of the rest, the wide one would
+#: settle 41% and the estimate's 98% (about 14 values inside it, of 60). The selections
+#: of the sphere's h search took 1.3x less time with it.
 GUESS_MARGIN = 1.05
-NARROW, BAND = 0.005, 0.02
+NARROW, BAND, ESTIMATE = 0.005, 0.02, 0.05
 
 
 # called, not inlined: its callers (three searches) then share one compile
 @njit(cache=True)
 def select_near(buf, m, k, guess, band, heap):
     """The k-th smallest (0-based) of buf[:m], as :func:`select_kth`, looked for first
-    among the values within NARROW, then within BAND, of last step's answer
-    (guess / GUESS_MARGIN, squared): when the counts below and above a band bracket k,
-    the answer is the (k - below)-th of the few values inside it. Exact either way."""
-    centre = guess / GUESS_MARGIN
-    for width in (NARROW, BAND):
+    among the values within NARROW of last step's answer (guess / GUESS_MARGIN,
+    squared), then within ESTIMATE of guess ((k + 1/2) / n)^(1/3), n the values below
+    guess^2 (where the k-th of n values of a locally uniform density would lie), then
+    within BAND of last step's answer: when the counts below and above a band bracket
+    k, the answer is the (k - below)-th of the few values inside it. Exact either way."""
+    last = guess / GUESS_MARGIN
+    for attempt in range(3):
+        centre, width = last, NARROW if attempt == 0 else BAND
+        if attempt == 1:
+            inside = 0
+            for q in range(m):  # a count, in vector lanes
+                inside += buf[q] < guess * guess
+            if inside <= k:
+                continue
+            centre, width = guess * ((k + 0.5) / inside) ** (1.0 / 3.0), ESTIMATE
         lo2 = (centre * (1.0 - width)) ** 2
         hi2 = (centre * (1.0 + width)) ** 2
         below = 0
