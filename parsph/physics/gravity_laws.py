@@ -75,28 +75,37 @@ def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
     return rinv * rinv * rinv, -rinv
 
 
+#: the closed forms above as phi~'(q) / q = sum a_n q^n + a_4 / q^3 and phi~(q) = b_0 +
+#: q^2 (b_2 + b_3 q + b_4 q^2 + b_5 q^3) + b_6 / q, inside (q < 1) and outside; one of
+#: each is evaluated, with the coefficients of its piece (divisions by 6, 15 and 30 as
+#: products: a division costs a vector lane as much as a dozen products)
+_FR_IN = (4.0 / 3.0, 0.0, -1.2, 0.5, 0.0)
+_FR_OUT = (8.0 / 3.0, -3.0, 1.2, -1.0 / 6.0, -1.0 / 15.0)
+_PH_IN = (-1.4, 2.0 / 3.0, 0.0, -0.3, 0.1, 0.0)
+_PH_OUT = (-1.6, 4.0 / 3.0, -1.0, 0.3, -1.0 / 30.0, 1.0 / 15.0)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _kernel_law(r2: float, h: float) -> tuple[float, float]:
     """(dphi/dr / r, phi) of a unit M4 mass of width h at squared distance r2 (the
-    closed forms above). Both pieces inside the kernel and the Newtonian law are
+    closed forms above). The piece inside the kernel and the Newtonian law are
     evaluated and one is selected, without branches, so that a loop over pairs
-    runs in vector lanes; at r = 0 the unused pieces divide by zero (harmless
-    under numpy's error model, which every caller uses)."""
+    runs in vector lanes; the piece's coefficients are selects too. Two divisions
+    and a root: at r = 0 the Newtonian law divides by zero unused (harmless under
+    numpy's error model, which every caller uses), and 1 / q is dropped inside."""
     r = math.sqrt(r2)
     rinv = 1.0 / r
     hinv = 1.0 / h
     q = r * hinv
-    h3inv = hinv * hinv * hinv
-    q2 = q * q
-    q3 = q2 * q
-    qinv = 1.0 / q
-    fr_in = (4.0 / 3.0 - 1.2 * q2 + 0.5 * q2 * q) * h3inv
-    ph_in = (2.0 / 3.0 * q2 - 0.3 * q2 * q2 + 0.1 * q2 * q2 * q - 1.4) * hinv
-    fr_out = (8.0 / 3.0 - 3.0 * q + 1.2 * q2 - q3 / 6.0 - qinv * qinv * qinv / 15.0) * h3inv
-    ph_out = (4.0 / 3.0 * q2 - q3 + 0.3 * q2 * q2 - q2 * q3 / 30.0 - 1.6 + qinv / 15.0) * hinv
+    out = q >= 1.0
+    qinv = h * rinv if out else 0.0
+    a0, a1, a2, a3, a4 = _FR_OUT if out else _FR_IN
+    b0, b2, b3, b4, b5, b6 = _PH_OUT if out else _PH_IN
+    fr_k = (a0 + q * (a1 + q * (a2 + q * a3)) + a4 * qinv * qinv * qinv) * (hinv * hinv * hinv)
+    ph_k = (b0 + q * q * (b2 + q * (b3 + q * (b4 + q * b5))) + b6 * qinv) * hinv
     newton = r2 >= 4.0 * h * h or q >= 2.0
-    fr = rinv * rinv * rinv if newton else (fr_in if q < 1.0 else fr_out)
-    ph = -rinv if newton else (ph_in if q < 1.0 else ph_out)
+    fr = rinv * rinv * rinv if newton else fr_k
+    ph = -rinv if newton else ph_k
     return fr, ph
 
 
