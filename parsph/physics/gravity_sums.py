@@ -262,28 +262,42 @@ def _beyond(pos, j, glo, ghi, reach) -> bool:
     return d2 > lim * lim
 
 
+#: targets summed at once by the direct summation, in vector lanes
+DIRECT_BLOCK = 64
+
+
 @njit(cache=True, error_model="numpy")  # the kernel law divides by r = 0 in unused lanes
 def direct_gravity(pos, mass, hg, targets, soft, eps, G, acc, phi):
     """Direct summation over all pairs (reference and small N); same pair law.
-    Adds to acc[t] and sets phi[t] for particle targets[t]."""
+    Adds to acc[t] and sets phi[t] for particle targets[t].
+
+    The targets are taken DIRECT_BLOCK at a time, in vector lanes, each with its own
+    accumulators: every target still sums its pairs in the order j = 0, 1, ... (the
+    bits of a loop per target; its own pair adds a selected zero), where a loop per
+    target could not use the lanes (a sum in order is one chain)."""
     n = pos.shape[0]
-    for t in range(targets.size):
-        i = targets[t]
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        ph = 0.0
+    x, y, z, hh = (np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK),
+                   np.empty(DIRECT_BLOCK))
+    ax, ay, az, ph = (np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK),
+                      np.empty(DIRECT_BLOCK))
+    for t0 in range(0, targets.size, DIRECT_BLOCK):
+        nb = min(DIRECT_BLOCK, targets.size - t0)
+        for k in range(nb):
+            i = targets[t0 + k]
+            x[k], y[k], z[k], hh[k] = pos[i, 0], pos[i, 1], pos[i, 2], hg[i]
+            ax[k], ay[k], az[k], ph[k] = 0.0, 0.0, 0.0, 0.0
         for j in range(n):
-            if j == i:
-                continue
-            fx, fy, fz, fp = pair_field(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1],
-                                        pos[i, 2] - pos[j, 2], hg[i], hg[j], mass[j], soft, eps,
-                                        G)
-            ax += fx
-            ay += fy
-            az += fz
-            ph += fp
-        acc[t, 0] += ax
-        acc[t, 1] += ay
-        acc[t, 2] += az
-        phi[t] = ph
+            xj, yj, zj, hj, mj = pos[j, 0], pos[j, 1], pos[j, 2], hg[j], mass[j]
+            for k in range(nb):
+                fx, fy, fz, fp = pair_field(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj,
+                                            soft, eps, G)
+                other = targets[t0 + k] != j  # a select, not a branch (see _sum_group)
+                ax[k] += fx if other else 0.0
+                ay[k] += fy if other else 0.0
+                az[k] += fz if other else 0.0
+                ph[k] += fp if other else 0.0
+        for k in range(nb):
+            acc[t0 + k, 0] += ax[k]
+            acc[t0 + k, 1] += ay[k]
+            acc[t0 + k, 2] += az[k]
+            phi[t0 + k] = ph[k]
