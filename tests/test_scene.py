@@ -74,6 +74,10 @@ def test_unknown_table_names_nearest():
     ("integrator", "courant", 1.5, "(0.0, 1.0]"),
     ("run", "snapshots", "yes", "expected true or false"),
     ("domain", "periodic", [True, False], "expected a list of 3"),
+    # beyond 64 bits: the kernels' integers, and what a float holds
+    ("hydro", "leaf_size", 10**20, "at most 63 bits"),
+    ("hydro", "n_neigh", -2**63 - 1, "at most 63 bits"),
+    ("viscosity", "alpha", 10**400, "expected a finite number"),
 ])
 def test_type_and_range_errors(table, key, value, expect):
     raw = base()

@@ -54,11 +54,14 @@ def _coerce(where: str, value: Any, tp) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise SceneError(f"{where} = {value!r}: expected an integer")
+        if not -2**63 <= value < 2**63:  # the kernels' integers are 64-bit (as TOML's are)
+            raise SceneError(f"{where} = {value!r}: expected an integer of at most 63 bits")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SceneError(f"{where} = {value!r}: expected a number")
-        if not math.isfinite(value):
+        too_big = isinstance(value, int) and abs(value) > 2**1023  # float() would overflow
+        if too_big or not math.isfinite(float(value)):
             raise SceneError(f"{where} = {value!r}: expected a finite number")
         return float(value)
     if tp is str:
