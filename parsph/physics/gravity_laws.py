@@ -77,8 +77,9 @@ def softened(r: float, h: float, soft: int, eps: float) -> tuple[float, float]:
 
 #: the closed forms above as phi~'(q) / q = sum a_n q^n + a_4 / q^3 and phi~(q) = b_0 +
 #: q^2 (b_2 + b_3 q + b_4 q^2 + b_5 q^3) + b_6 / q, inside (q < 1) and outside; one of
-#: each is evaluated, with the coefficients of its piece (divisions by 6, 15 and 30 as
-#: products: a division costs a vector lane as much as a dozen products)
+#: each is evaluated, with the coefficients of its piece, and the divisions by 6, 15 and
+#: 30 are products (a pair in vector lanes: 3.1-3.7 ns against 3.7-4.5 with both pieces
+#: and seven divisions, docs/performance.md)
 _FR_IN = (4.0 / 3.0, 0.0, -1.2, 0.5, 0.0)
 _FR_OUT = (8.0 / 3.0, -3.0, 1.2, -1.0 / 6.0, -1.0 / 15.0)
 _PH_IN = (-1.4, 2.0 / 3.0, 0.0, -0.3, 0.1, 0.0)
