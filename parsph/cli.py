@@ -83,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000), "
                         "plummer (100,000, gravity only), snapshot (writer throughput, 100^3)")
     p.add_argument("--steps", type=_positive_int, default=5,
-                   help="timed steps (after one warm-up step)")
+                   help="timed steps (after two warm-up steps)")
     p.add_argument("--n", type=_positive_int, default=None,
                    help="lattice points per axis (hydro_box, sedov) or particles (evrard, "
                         "plummer)")

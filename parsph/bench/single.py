@@ -25,6 +25,11 @@ CASES = {
 DEFAULT_N = {"hydro_box": 40, "sedov": 32, "evrard": 51000, "plummer": 100000}
 #: cases whose --n counts lattice points per axis
 LATTICE = ("hydro_box", "sedov")
+#: untimed steps before the timed ones: the second evaluation is the first the skin
+#: lists of the k-th search serve (they are built in the first), so on a fresh numba
+#: cache their kernels compile there (one warm-up step left that compile in the timed
+#: steps: an Evrard h search of 187-272 ms a step against 45-90)
+WARM_STEPS = 2
 #: the per-rank columns that are rates per timed step (the JSON key says so);
 #: ghosts, imported nodes and memory are levels, named without it
 PER_STEP = {k: "_per_step" for k in (
@@ -34,7 +39,7 @@ PER_STEP = {k: "_per_step" for k in (
 
 def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
               sets: list[str] | None = None) -> dict:
-    """Time ``steps`` steps of ``case`` after one untimed warm-up step; print the
+    """Time ``steps`` steps of ``case`` after two untimed warm-up steps; print the
     report on the root and write it to ``json_path``."""
     from parsph.errors import SceneError
     from parsph.prepare import simulation
@@ -48,12 +53,16 @@ def run_bench(case: str, n: int | None, steps: int, json_path: str | None, comm,
     user_sets = tuple(sets or ())  # the run's own overrides: part of its name in the history
     n = n or DEFAULT_N[case]
     sets = case_sets + [f"initial.n={n}", "run.snapshots=false", "run.t_end=1e9",
-                        f"run.max_steps={steps + 1}"] + (sets or [])
+                        f"run.max_steps={steps + WARM_STEPS}"] + (sets or [])
     scene = load_scene(name, sets)
     with tempfile.TemporaryDirectory() as tmp:
         sim = simulation(scene, comm=comm, out_dir=tmp, quiet=True)
-        # the first step compiles whatever the first evaluation did not
-        compile_s = measure.warm(lambda: (sim.initialise(), sim.step()))
+        def warm_up() -> None:  # compiles whatever the first evaluation did not
+            sim.initialise()
+            for _ in range(WARM_STEPS):
+                sim.step()
+
+        compile_s = measure.warm(warm_up)
         # zeroed in place: the engine's parts hold this Timers object, not the attribute
         sim.timers.total = dict.fromkeys(sim.timers.total, 0.0)
         dom = sim.domain
@@ -107,7 +116,7 @@ def _print_report(result: dict, wall: float) -> None:
     print(f"bench {result['case']}: {result['particles']} particles, {nranks} rank(s), "
           f"N_N = {result['n_neigh']}, {steps} steps")
     print(f"  {rate:,.0f} particle updates/s ({wall / steps * 1e3:.1f} ms/step); "
-          f"first step incl. compile {result['first_step_seconds_incl_compile']:.1f} s")
+          f"warm-up steps incl. compile {result['first_step_seconds_incl_compile']:.1f} s")
     m = result["machine_score"]
     print(f"  machine score {m['score']:.2f} (fixed loops before/after, 1.0 = reference): "
           f"{rate / m['score']:,.0f} updates/s per unit score")
