@@ -16,7 +16,7 @@ from numba import njit, prange
 
 from parsph.physics.gravity_laws import (GAUSS_KERNEL, KERNEL, PLUMMER, kernel_pair_field,
                                          multipole_field, newton_pair_field, pair_field)
-from parsph.tree.groups import ZERO, row_on
+from parsph.tree.groups import NO, ZERO, row_on
 from parsph.tree.octree import box_dist2, boxes_dist2
 
 GEOMETRIC, RELATIVE = 0, 1
@@ -269,35 +269,33 @@ DIRECT_BLOCK = 64
 @njit(cache=True, error_model="numpy")  # the kernel law divides by r = 0 in unused lanes
 def direct_gravity(pos, mass, hg, targets, soft, eps, G, acc, phi):
     """Direct summation over all pairs (reference and small N); same pair law.
-    Adds to acc[t] and sets phi[t] for particle targets[t].
+    Adds to acc[t] and sets phi[t] for particle targets[t] (distinct rows).
 
-    The targets are taken DIRECT_BLOCK at a time, in vector lanes, each with its own
-    accumulators: every target still sums its pairs in the order j = 0, 1, ... (the
-    bits of a loop per target; its own pair adds a selected zero), where a loop per
+    The group sums of the tree walk (:func:`_sum_group`) with every particle as the
+    list, DIRECT_BLOCK targets at a time in vector lanes: each target sums its pairs
+    in the order j = 0, 1, ... (the bits of a loop per target), where a loop per
     target could not use the lanes (a sum in order is one chain)."""
     n = pos.shape[0]
-    x, y, z, hh = (np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK),
-                   np.empty(DIRECT_BLOCK))
-    ax, ay, az, ph = (np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK), np.empty(DIRECT_BLOCK),
-                      np.empty(DIRECT_BLOCK))
+    parts = np.arange(n)
+    far = np.zeros(n, np.bool_)
+    nodes = np.empty(0, np.int64)
+    com, M, Q = np.empty((0, 3)), np.empty(0), np.empty((0, 6))
+    lanes = np.empty(DIRECT_BLOCK + LANES, np.int64)  # room for the padding lanes
+    x, y, z, hh = (np.empty(lanes.size), np.empty(lanes.size), np.empty(lanes.size),
+                   np.empty(lanes.size))
+    ax, ay, az, ph = (np.empty(lanes.size), np.empty(lanes.size), np.empty(lanes.size),
+                      np.empty(lanes.size))
+    acc_rows = np.zeros((n, 3))
+    phi_rows = np.zeros(n)
     for t0 in range(0, targets.size, DIRECT_BLOCK):
         nb = min(DIRECT_BLOCK, targets.size - t0)
         for k in range(nb):
-            i = targets[t0 + k]
-            x[k], y[k], z[k], hh[k] = pos[i, 0], pos[i, 1], pos[i, 2], hg[i]
-            ax[k], ay[k], az[k], ph[k] = 0.0, 0.0, 0.0, 0.0
-        for j in range(n):
-            xj, yj, zj, hj, mj = pos[j, 0], pos[j, 1], pos[j, 2], hg[j], mass[j]
-            for k in range(nb):
-                fx, fy, fz, fp = pair_field(x[k] - xj, y[k] - yj, z[k] - zj, hh[k], hj, mj,
-                                            soft, eps, G)
-                other = targets[t0 + k] != j  # a select, not a branch (see _sum_group)
-                ax[k] += fx if other else 0.0
-                ay[k] += fy if other else 0.0
-                az[k] += fz if other else 0.0
-                ph[k] += fp if other else 0.0
+            lanes[k] = targets[t0 + k]
+        _sum_group(pos, mass, hg, lanes, nb, nodes, ZERO, parts, far, parts.size, com, M, Q,
+                   NO, soft, eps, G, x, y, z, hh, ax, ay, az, ph, acc_rows, phi_rows)
         for k in range(nb):
-            acc[t0 + k, 0] += ax[k]
-            acc[t0 + k, 1] += ay[k]
-            acc[t0 + k, 2] += az[k]
-            phi[t0 + k] = ph[k]
+            i = targets[t0 + k]
+            for c in range(3):
+                acc[t0 + k, c] += acc_rows[i, c]
+                acc_rows[i, c] = 0.0
+            phi[t0 + k] = phi_rows[i]
