@@ -79,8 +79,10 @@ def test_exact_kth_neighbour(kind, periodic, k):
     assert np.all((dist < d[:, None]).sum(1) <= k - 1)
     assert np.all((dist <= d[:, None]).sum(1) == k)  # no ties in these random sets
     # the grouped search from a guess gives the same bits, whether the guess is
-    # too small or too large
-    for scale in (0.2, 0.5, 1.3):
+    # too small or too large, or uneven (rows of a loose group short of k within their
+    # run's largest guess settled from the group's gather: the clustered set, k 5)
+    uneven = np.random.default_rng(3).uniform(0.3, 1.2, n)
+    for scale in (0.2, 0.5, 1.3, uneven):
         d2 = np.empty(n)
         assert group_kth_distance(pos, 0, n, k, scale * d, t.start, t.end, t.next, t.leaf,
                                   t.box_lo, t.box_hi, period, d2, np.empty(20000, np.int64),

@@ -84,6 +84,7 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
     cpos = np.empty((3, cand.size))
     ch = np.empty(cand.size)
     d2 = np.empty(cand.size)
+    gd2 = np.empty(cand.size)
     flag = np.empty(cand.size, np.int64)
     band = np.empty(cand.size)
     glo = np.empty(3)
@@ -137,15 +138,17 @@ def _keep_of_groups(groups, g0, g1, pos, hp, lo, hi, kk, guess, coef, spread, st
                 kstart[i - lo], kend[i - lo] = m, m1
                 if select:
                     out[i - lo] = _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cs, ns, rr,
-                                               start, end, nxt, leaf, box_lo, box_hi, period,
-                                               buf, band, heap, flag)
+                                               cand, cpos, nc, rg, start, end, nxt, leaf,
+                                               box_lo, box_hi, period, buf, band, heap, flag,
+                                               gd2)
                 m = m1
     return m - m0
 
 
 @njit(cache=True, inline="always")
-def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, start, end, nxt, leaf,
-                 box_lo, box_hi, period, buf, band, heap, flag) -> float:
+def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, gcand, gcpos, gnc, rg,
+                 start, end, nxt, leaf, box_lo, box_hi, period, buf, band, heap, flag,
+                 gd2) -> float:
     """The k-th distance of target i from its kept pairs kd2[m:m1], which hold every
     particle within guess_i: their (k+1)-th smallest distance (i itself is the first)
     is exact when it lies inside guess_i; otherwise as the plain search."""
@@ -153,8 +156,8 @@ def _kth_of_kept(pos, i, lo, kk, guess, kd2, m, m1, d2, cand, nc, rr, start, end
     v = select_near(kd2[m:m1], m1 - m, kk, g, band, heap) if m1 - m > kk else np.inf
     if v < g * g:
         return np.sqrt(v)
-    return kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, box_lo,
-                      box_hi, period, buf, band, heap, flag)
+    return kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, gcand, gcpos, gnc, rg, start, end,
+                      nxt, leaf, box_lo, box_hi, period, buf, band, heap, flag, gd2)
 
 
 @njit(cache=True, inline="always")

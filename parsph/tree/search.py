@@ -197,6 +197,7 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
     heap = np.empty(cand.size)
     cpos = np.empty((3, cand.size))
     d2 = np.empty(cand.size)
+    gd2 = np.empty(cand.size)
     flag = np.empty(cand.size, np.int64)
     band = np.empty(cand.size)
     glo = np.empty(3)
@@ -239,20 +240,29 @@ def _kth_of_groups(groups, g0, g1, pos, lo, hi, kk, guess, start, end, nxt, leaf
                 if not row_on(active, i - lo):
                     continue
                 candidate_distances2(pos, i, ps, ns, period, d2)
-                out[i - lo] = kth_of_row(pos, i, lo, kk, guess, d2, cs, ns, rr, start, end, nxt,
-                                         leaf, box_lo, box_hi, period, buf, band, heap, flag)
+                out[i - lo] = kth_of_row(pos, i, lo, kk, guess, d2, cs, ns, rr, cand, cpos, nc,
+                                         rg, start, end, nxt, leaf, box_lo, box_hi, period, buf,
+                                         band, heap, flag, gd2)
     return 0
 
 
 @njit(cache=True)
-def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, start, end, nxt, leaf, box_lo, box_hi,
-               period, buf, band, heap, flag) -> float:
+def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, gcand, gcpos, gnc, rg, start, end, nxt,
+               leaf, box_lo, box_hi, period, buf, band, heap, flag, gd2) -> float:
     """The k-th distance of target i from the squared distances d2 to its nc candidates,
     which hold every particle within rr of it: those within its own guess, else those
-    within rr, else (short of k even there) a search of its own."""
+    within rr; short of k there, from its group's gather (gcand, coordinates gcpos:
+    every particle within rg >= rr; the same set when gnc == nc; gd2 scratch); else a
+    search of its own."""
     m = _within(d2, cand, nc, i, guess[i - lo], buf, flag)
     if m < kk and guess[i - lo] < rr:
         # the largest guess of the group (or run) settles most particles short of k
+        m = _within(d2, cand, nc, i, rr, buf, flag)
+    if m < kk and gnc > nc:
+        # a run's candidates (the rows of a loose group): the group's larger gather settles
+        # most of the rest, at about a tenth of the cost of a search from the root
+        candidate_distances2(pos, i, gcpos, gnc, period, gd2)
+        d2, cand, nc, rr = gd2, gcand, gnc, rg
         m = _within(d2, cand, nc, i, rr, buf, flag)
     if m >= kk:
         return np.sqrt(select_near(buf, m, kk - 1, guess[i - lo], band, heap))
