@@ -182,8 +182,8 @@ class Halo:
         """The ghost rows of each own-row array in ``fields`` (point to point, all
         fields in one message per rank pair)."""
         order = np.concatenate(self.lists) if self.lists else np.empty(0, np.int64)
-        got = self.domain.send_packed([arr[order] for arr in fields.values()],
-                                      self.send_counts, self.recv_counts)
+        rows = [np.take(arr, order, axis=0) for arr in fields.values()]  # see permute
+        got = self.domain.send_packed(rows, self.send_counts, self.recv_counts)
         return dict(zip(fields, got))
 
     def reduce_min(self, ghost_values: np.ndarray, own_values: np.ndarray) -> None:
