@@ -214,6 +214,28 @@ def test_non_finite_value_stops_with_diagnosis(tmp_path):
         assert not np.isfinite(f["PartType0/InternalEnergy"][...][ids == victim]).any()
 
 
+def test_first_non_finite_finds_each_kind_and_not_a_sum_that_overflows():
+    from parsph.engine.health import first_non_finite
+    from parsph.particles import ParticleStore
+
+    n = 50
+    rng = np.random.default_rng(2)
+    fields = {k: rng.normal(size=(n, 3)) for k in ("pos", "vel", "acc")}
+    fields |= {k: rng.uniform(1, 2, n) for k in ("h", "rho", "u")} | {"id": np.arange(n) + 7}
+    store = ParticleStore.from_arrays(fields)
+    own = slice(0, n)
+    assert first_non_finite(store, own) is None
+    store["pos"][:] = 1e308  # finite, but their sum overflows: still no finding
+    store["rho"][:] = -1e308
+    with np.errstate(all="raise"):  # and no floating-point warning on the way
+        assert first_non_finite(store, own) is None
+    for name, row, bad in (("acc", 11, np.inf), ("vel", 3, -np.inf), ("u", 40, np.nan)):
+        store[name][row] = bad
+        found = first_non_finite(store, own)
+        store[name][row] = 1.0
+        assert found[:3] == (name, 1, row + 7)
+
+
 def test_time_step_floor_stops_with_diagnosis(tmp_path):
     p = subprocess.run(PARSPH + ["run", "sod", "--out", str(tmp_path), "--quiet",
                                  "--set", "integrator.dt_min=1.0"],

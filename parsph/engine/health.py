@@ -24,6 +24,13 @@ def first_non_finite(store: ParticleStore, own: slice):
     for name in CHECKED:
         if name in store:
             arr = store[name][own]
+            # a finite sum means every value is finite (an inf or a NaN makes it inf or
+            # NaN; a sum that overflows only sends the field to the full test below):
+            # the full test of the (n, 3) fields took a few ms a step at 64,000
+            with np.errstate(all="ignore"):
+                total = arr.sum()
+            if np.isfinite(total):
+                continue
             ok = np.isfinite(arr) if arr.ndim == 1 else np.isfinite(arr).all(axis=1)
             if not ok.all():
                 i = int(np.flatnonzero(~ok)[0])
