@@ -260,7 +260,7 @@ def kth_of_row(pos, i, lo, kk, guess, d2, cand, nc, rr, gcand, gcpos, gnc, rg, s
         m = _within(d2, cand, nc, i, rr, buf, flag)
     if m < kk and gnc > nc:
         # a run's candidates (the rows of a loose group): the group's larger gather settles
-        # most of the rest, at about a tenth of the cost of a search from the root
+        # most of the rest, for a fraction of the cost of a search from the root
         candidate_distances2(pos, i, gcpos, gnc, period, gd2)
         d2, cand, nc, rr = gd2, gcand, gnc, rg
         m = _within(d2, cand, nc, i, rr, buf, flag)
