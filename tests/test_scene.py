@@ -78,6 +78,7 @@ def test_unknown_table_names_nearest():
     ("hydro", "leaf_size", 10**20, "at most 63 bits"),
     ("hydro", "n_neigh", -2**63 - 1, "at most 63 bits"),
     ("viscosity", "alpha", 10**400, "expected a finite number"),
+    ("viscosity", "alpha", 2**1024, "expected a finite number"),
 ])
 def test_type_and_range_errors(table, key, value, expect):
     raw = base()

@@ -60,10 +60,13 @@ def _coerce(where: str, value: Any, tp) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SceneError(f"{where} = {value!r}: expected a number")
-        too_big = isinstance(value, int) and abs(value) > 2**1023  # float() would overflow
-        if too_big or not math.isfinite(float(value)):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond what a float holds
+            number = math.inf
+        if not math.isfinite(number):
             raise SceneError(f"{where} = {value!r}: expected a finite number")
-        return float(value)
+        return number
     if tp is str:
         if not isinstance(value, str):
             raise SceneError(f"{where} = {value!r}: expected a string")
