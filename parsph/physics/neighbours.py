@@ -7,6 +7,10 @@ import numpy as np
 
 from parsph.tree.groups import ALL_ROWS
 
+#: the neighbour lists' entries: rows of one rank (own and ghosts) fit 32 bits, and
+#: half the bytes of int64 is what the lists' filter and every pair loop stream
+LIST_INDEX = np.int32
+
 #: evaluations without kept pairs after one whose h grew past their reach
 KEEP_PAUSE = 8
 
@@ -27,7 +31,7 @@ def neighbour_lists(ctx, h: np.ndarray, support: float, spread: float,
         mask[rows] = 1
     off = np.empty(hi - lo + 1, np.int64)
     if ctx.nbr_buffer is None or ctx.nbr_buffer.size < 16 * (hi - lo):
-        ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), np.int64)
+        ctx.nbr_buffer = np.empty(max(64 * (hi - lo), 64), LIST_INDEX)
     kept, ctx.kept = ctx.kept, None
     if kept is not None:
         m = _lists_from_kept(ctx, kept, h, support, spread, mask, off)
@@ -43,7 +47,7 @@ def neighbour_lists(ctx, h: np.ndarray, support: float, spread: float,
         if m >= 0:
             break
         if m == -1:
-            ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
+            ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, LIST_INDEX)
         else:
             ctx.grow_candidates()
     if rows is not None:  # block steps, or unsettled h: the lists of those rows alone
@@ -67,7 +71,7 @@ def _lists_from_kept(ctx, kept, h, support, spread, mask, off) -> int:
                            ctx.nbr_buffer, mask)
         if m >= 0:
             return m
-        ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, np.int64)
+        ctx.nbr_buffer = np.empty(2 * ctx.nbr_buffer.size, LIST_INDEX)
 
 
 def check_support(scene, period, reach: float) -> None:

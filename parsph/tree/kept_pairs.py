@@ -289,9 +289,9 @@ def warm_kernels() -> None:
                       np.empty(n, np.int64), active, kept.kstart, kept.kend, kept.kidx,
                       kept.kd2, 0.0, YES)
     lists_from_kept(h, 0, n, 1.0, 0.0, kept.kstart, kept.kend, kept.kidx, kept.kd2,
-                    np.empty(n + 1, np.int64), np.empty(n * n, np.int64), active)
+                    np.empty(n + 1, np.int64), np.empty(n * n, np.int32), active)
     group_kth_distance(pos, 0, n, 8, 2.1 * h, t.start, t.end, t.next, t.leaf, t.box_lo,
                        t.box_hi, np.zeros(3), out, np.empty(n, np.int64), active)
     group_neighbour_lists(pos, h, 0, n, 2.0, t.start, t.end, t.next, t.leaf, t.box_lo,
                           t.box_hi, t.hmax, np.zeros(3), np.empty(n + 1, np.int64),
-                          np.empty(n * n, np.int64), np.empty(n, np.int64), active, 0.0)
+                          np.empty(n * n, np.int32), np.empty(n, np.int64), active, 0.0)

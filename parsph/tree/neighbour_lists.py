@@ -24,7 +24,7 @@ def compact_lists(off, idx, rows):
         out_off[t] = m
         m += off[rows[t] + 1] - off[rows[t]]
     out_off[rows.size] = m
-    out_idx = np.empty(m, np.int64)
+    out_idx = np.empty(m, idx.dtype)
     for t in range(rows.size):
         a = off[rows[t]]
         n = off[rows[t] + 1] - a
