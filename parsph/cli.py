@@ -21,7 +21,8 @@ def _positive_int(text: str) -> int:
 
 
 def _check_writable(path: str) -> None:
-    """A one-line error now if ``path`` cannot be appended to (its folder is made)."""
+    """A one-line error now if ``path`` cannot be written or appended to (its folder
+    is made): before the work whose result it is to hold, not after it."""
     import os
     from pathlib import Path
 
@@ -31,7 +32,7 @@ def _check_writable(path: str) -> None:
     except OSError as e:
         raise ParsphError(f"cannot make the folder of {path}: {e.strerror}") from e
     if Path(path).is_dir() or not os.access(folder, os.W_OK):
-        raise ParsphError(f"cannot append to {path}: not a writable file")
+        raise ParsphError(f"cannot write to {path}: not a writable file")
 
 
 def _count_list(least: int):
@@ -157,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"parsph: error: {exc}", file=sys.stderr, flush=True)
         return exc.exit_code
     except KeyboardInterrupt:
+        if comm.Get_rank() == 0:
+            print("parsph: interrupted (no checkpoint written: SIGTERM or SIGUSR1 stop a run "
+                  "at one)", file=sys.stderr, flush=True)
         return 130
     except BrokenPipeError:  # `parsph scenes | head`: the reader has gone
         return output_closed()
@@ -185,6 +189,8 @@ def _dispatch(args, comm) -> int:
     if args.command in ("plot", "movie"):
         from parsph.cli_pictures import pictures
 
+        if args.out:
+            _check_writable(args.out)
         if comm.Get_rank() == 0:
             pictures(args)
         return 0
@@ -194,8 +200,12 @@ def _dispatch(args, comm) -> int:
         text = scene_reference()
         if comm.Get_rank() == 0:
             if args.out:
-                with open(args.out, "w") as f:
-                    f.write(text)
+                _check_writable(args.out)
+                try:
+                    with open(args.out, "w") as f:
+                        f.write(text)
+                except OSError as exc:
+                    raise ParsphError(f"cannot write {args.out}: {exc.strerror}") from None
             else:
                 print(text)
         return 0
@@ -218,8 +228,9 @@ def _dispatch(args, comm) -> int:
                              or args.block is not None or args.case == "snapshot"):
             raise ParsphError("--history keeps the figures of a single-case bench (not of "
                               "--sizes, --volume, --block, --scaling or the snapshot bench)")
-        if args.history:
-            _check_writable(args.history)  # before the run, not after it
+        for path in (args.history, args.json):
+            if path:
+                _check_writable(path)  # before the run, not after it
         if args.sizes:
             size_bench(args.case, args.sizes, args.steps, args.json, comm, args.set)
             return 0

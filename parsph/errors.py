@@ -19,6 +19,13 @@ class RunError(ParsphError):
     exit_code = 3
 
 
+class Stopped(ParsphError):
+    """A stop signal (SIGTERM, SIGUSR1) ended work of many runs before its end, e.g.
+    a study: what was finished is kept, and the command exits non-zero."""
+
+    exit_code = 143  # 128 + SIGTERM, as a process ended by it
+
+
 class RankError(RuntimeError):
     """The run cannot continue because of a state found on one rank alone (a
     particle off the equation of state's tables). Not a ParsphError, which every

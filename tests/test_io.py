@@ -221,7 +221,8 @@ def test_first_non_finite_finds_each_kind_and_not_a_sum_that_overflows():
     n = 50
     rng = np.random.default_rng(2)
     fields = {k: rng.normal(size=(n, 3)) for k in ("pos", "vel", "acc")}
-    fields |= {k: rng.uniform(1, 2, n) for k in ("h", "rho", "u")} | {"id": np.arange(n) + 7}
+    fields |= {k: rng.uniform(1, 2, n) for k in ("h", "rho", "u", "P", "cs")}
+    fields |= {"id": np.arange(n) + 7}
     store = ParticleStore.from_arrays(fields)
     own = slice(0, n)
     assert first_non_finite(store, own) is None
@@ -229,7 +230,9 @@ def test_first_non_finite_finds_each_kind_and_not_a_sum_that_overflows():
     store["rho"][:] = -1e308
     with np.errstate(all="raise"):  # and no floating-point warning on the way
         assert first_non_finite(store, own) is None
-    for name, row, bad in (("acc", 11, np.inf), ("vel", 3, -np.inf), ("u", 40, np.nan)):
+    # the sound speed alone can go (a box of 1e-308 across: every other field finite)
+    for name, row, bad in (("acc", 11, np.inf), ("vel", 3, -np.inf), ("u", 40, np.nan),
+                           ("cs", 5, np.nan), ("P", 0, np.inf)):
         store[name][row] = bad
         found = first_non_finite(store, own)
         store[name][row] = 1.0

@@ -89,6 +89,7 @@ def test_cooling_case_measures_the_rate_law():
     (["--knobs", "theta,opening"], "unknown knob 'opening': allowed theta, criterion"),
     (["--problems", "noh"], "unknown problem 'noh': allowed sod, sedov, forces"),
     (["--n", "sod=two"], "--n 'sod=two'"),
+    (["--problems", ""], "no problem named in ''"),  # not "every problem"
 ])
 def test_bad_names_exit_2_with_one_line(tmp_path, args, word):
     p = subprocess.run(PARSPH + ["study", "--quick", "--out", str(tmp_path)] + args,
@@ -104,3 +105,35 @@ def test_knob_that_acts_on_no_selected_problem_is_refused():
 
     with pytest.raises(SceneError, match="no selected knob acts"):
         plan(["sod"], ["theta"], "quick", SIZES["quick"])
+
+
+def test_a_stop_signal_ends_the_study_and_keeps_the_finished_cases(tmp_path, monkeypatch):
+    """SIGTERM (a job's time limit, `timeout`) stops a case's run at a checkpoint: the
+    study must not take that cut run as a result and go on, but stop, non-zero, with
+    the cases finished before it written."""
+    from mpi4py import MPI
+
+    from parsph.engine import RunResult
+    from parsph.errors import Stopped
+    from parsph.study import case as case_mod
+    from parsph.study import run as run_mod
+
+    class Cut:  # a case's run that a stop signal ended after three steps
+        def run(self):
+            return RunResult(3, 0.1, 1.0, 1.0, [0.01] * 3, "signal")
+
+    monkeypatch.setattr(case_mod, "_simulation", lambda *a, **k: Cut())
+    with pytest.raises(Stopped, match="stopped after 0 of 3 cases .none finished"):
+        run_mod.run_study("sod", "courant", "quick", None, 1, str(tmp_path), MPI.COMM_SELF)
+    assert not (tmp_path / "study.csv").exists()
+    done = []
+
+    def first_then_cut(case, comm, ranks):  # the second case is the one cut
+        done.append(case)
+        return {"failed": "unstable"} if len(done) == 1 else case_mod.case_or_failure(case, comm)
+
+    monkeypatch.setattr(run_mod, "case_result", first_then_cut)
+    with pytest.raises(Stopped, match="stopped after 1 of 3 cases"):
+        run_mod.run_study("sod", "courant", "quick", None, 1, str(tmp_path), MPI.COMM_SELF)
+    assert len((tmp_path / "study.csv").read_text().strip().splitlines()) > 1
+    assert Stopped.exit_code == 143

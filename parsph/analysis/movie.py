@@ -79,7 +79,11 @@ def _write(out: Path, writer, snaps, pics, frames) -> None:
         return im, title
 
     anim = animation.FuncAnimation(fig, frame, frames=len(frames), blit=False)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        plt.close(fig)
+        raise ParsphError(f"cannot write '{out}': {exc.strerror or exc}") from None
     with tqdm(total=len(frames), desc="writing", unit="frame", disable=None) as bar:
         try:
             anim.save(out, writer=writer, progress_callback=lambda i, n: bar.update(1))

@@ -7,6 +7,7 @@ import numpy as np
 
 from parsph.analysis import images
 from parsph.api.snapshot import Snapshot
+from parsph.errors import ParsphError
 
 
 def plot_energies(run_dir: str | Path, out: str | Path, title: str | None = None) -> Path:
@@ -186,9 +187,13 @@ def _radial_reference(ax, kind, scene, t, r):
 
 def _save(fig, plt, out) -> Path:
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=100)
+    except OSError as exc:
+        raise ParsphError(f"cannot write '{out}': {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -38,7 +38,7 @@ def run(scene: Scene | str | Path, ranks: int = 1, out: str | Path | None = None
         raise ParsphError(f"ranks = {ranks!r}: expected a whole number of ranks, at least 1")
     out = Path(out) if out is not None else Path("runs") / scene.name
     if not overwrite:  # before a job starts, not in its output
-        from parsph.io.output import check_fresh
+        from parsph.io.run_folder import check_fresh
 
         check_fresh(out)
     with _progress(progress):

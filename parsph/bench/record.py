@@ -6,13 +6,17 @@ import json
 from typing import Any, Callable
 
 from parsph import measure
+from parsph.errors import ParsphError
 
 
 def write_json(path: str | None, result: dict) -> None:
     """``result`` as indented JSON at ``path`` (nothing when no path is given)."""
     if path:
-        with open(path, "w") as f:
-            json.dump(result, f, indent=2)
+        try:
+            with open(path, "w") as f:
+                json.dump(result, f, indent=2)
+        except OSError as exc:  # the figures were printed: say where they could not go
+            raise ParsphError(f"cannot write the result to {path}: {exc.strerror}") from None
 
 
 def energy_key(scene) -> str:

@@ -6,6 +6,7 @@ import numpy as np
 
 from parsph.bench.record import write_json
 from parsph.bench.single import LATTICE, run_bench
+from parsph.errors import ParsphError
 
 
 def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, comm,
@@ -13,9 +14,12 @@ def size_bench(case: str, sizes: list[int], steps: int, json_path: str | None, c
     """Cost per step against particle number on one rank, with the fits
     t = a N^p, t = c N and t = N (a + b log2 N) (expected: linear for hydro,
     N log N for gravity)."""
+    ns = [round(n ** (1.0 / 3.0)) if case in LATTICE else n for n in sizes]
+    if len(set(ns)) < 2:  # a fit through one point says nothing
+        raise ParsphError(f"--sizes {','.join(map(str, sizes))}: the fits need at least two "
+                          "different particle numbers" + (" (lattice sides)" * (case in LATTICE)))
     rows = []
-    for n_particles in sizes:
-        n = round(n_particles ** (1.0 / 3.0)) if case in LATTICE else n_particles
+    for n_particles, n in zip(sizes, ns):
         if comm.Get_rank() == 0:
             print(f"cost against N, bench {case}: {n_particles:,} particles ...", flush=True)
         r = run_bench(case, n, steps, None, comm, sets)

@@ -9,7 +9,7 @@ from parsph.parallel import Domain
 from parsph.particles import ParticleStore
 
 #: the fields checked after every step
-CHECKED = ("pos", "vel", "acc", "h", "rho", "u")
+CHECKED = ("pos", "vel", "acc", "h", "rho", "u", "du", "P", "cs")
 
 
 def check_dt(dt: float, dt_min: float, output) -> None:

@@ -246,8 +246,10 @@ class Simulation(ClockFace):
         with noting_stop_signals(caught):
             try:
                 n_updates, stopped = self._advance(caught)
-            except BaseException:
+            except BaseException as exc:
                 self.output.close(final_snapshot=False)  # no collectives: a rank may have failed
+                if isinstance(exc, KeyboardInterrupt):  # Ctrl-C: say so to a job chain
+                    self.output.write_status("interrupted", None)
                 raise
             self.output.close()
         if caught and stopped == "end":

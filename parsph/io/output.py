@@ -14,15 +14,9 @@ import numpy as np
 from parsph.errors import RunError
 from parsph.io.checkpoint import checkpoint_name, prune_checkpoints, write_checkpoint
 from parsph.io.diagnostics import columns, conserved
+from parsph.io.run_folder import check_fresh, clear_run, trim_logs
 from parsph.io.snapshot import snapshot_fields, write_snapshot
 from parsph.timers import PHASES
-
-
-def check_fresh(folder: Path) -> None:
-    """A one-line error if ``folder`` already holds a run (refused without --overwrite)."""
-    if any(folder.glob("snap_*.h5")) or (folder / "diagnostics.csv").exists():
-        raise RunError(f"the output folder '{folder}' already holds a run: choose another "
-                       "--out, or pass --overwrite to replace it")
 
 
 class RunOutput:
@@ -86,10 +80,16 @@ class RunOutput:
         if self.root:
             try:
                 self.dir.mkdir(parents=True, exist_ok=True)
+                if self.restart_from is None:
+                    clear_run(self.dir)  # none of an earlier run's files may stay beside these
+                else:
+                    trim_logs(self.dir, run.step_count)
                 (self.dir / "scene.json").write_text(_json(run.scene.source))
                 self.columns = columns(run)
                 self.diag = self._open_csv("diagnostics.csv", self.columns)
                 self.timing = self._open_csv("timing.csv", ("step", "t", "dt", "step_s") + PHASES)
+            except RunError as exc:  # an earlier run's file that cannot be removed
+                problem = str(exc)
             except OSError as exc:
                 problem = f"cannot create the output folder '{self.dir}': {exc.strerror}"
         # every rank learns whether the folder exists, and they stop together if not
@@ -235,6 +235,8 @@ class RunOutput:
         """Write a checkpoint now (collective) and keep the newest [checkpoint] keep."""
         run = self.run
         path = self.dir / checkpoint_name(run.step_count)
+        for f in self._files:  # the logs hold every step the checkpoint covers
+            f.flush()
         with run.timers("io"):
             try:
                 write_checkpoint(path, run)

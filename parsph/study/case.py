@@ -10,7 +10,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from parsph import measure
-from parsph.errors import ParsphError
+from parsph.errors import ParsphError, Stopped
 from parsph.study.measures import MEASURES
 from parsph.study.tables import SCENES, Case
 
@@ -48,9 +48,15 @@ def _simulation(case: Case, comm, out_dir: str, extra: list[str] = ()):
 def _run_problem(case: Case, comm, tmp: str) -> dict:
     # an untimed two-step run loads (or compiles) every kernel this variant uses
     warm = os.path.join(tmp, "warm")
-    measure.warm(_simulation(case, comm, warm, ["run.max_steps=2", "run.snapshots=false"]).run)
+    ran = []
+    measure.warm(lambda: ran.append(_simulation(case, comm, warm, ["run.max_steps=2",
+                                                                  "run.snapshots=false"]).run()))
     sim = _simulation(case, comm, os.path.join(tmp, "run"))
     result, wall = measure.timed(sim.run)
+    if any(r.stopped == "signal" for r in ran + [result]):
+        # a run cut short by a stop signal measures nothing: the study ends here
+        raise Stopped(f"a stop signal ended the case {case.problem}, {case.knob} = "
+                      f"{case.value}, before its end")
     n = sim.domain.n_total()
     step_s = sim.output.step_seconds
     updates = max(measure.particle_updates(sim), 1)  # a block step is a cycle
@@ -99,6 +105,8 @@ def case_or_failure(case: Case, comm) -> dict:
     with its reason instead of numbers."""
     try:
         return run_case(case, comm)
+    except Stopped:
+        raise
     except ParsphError as exc:
         return {"failed": str(exc).splitlines()[0]}
 

@@ -9,9 +9,11 @@ from parsph.study.tables import (KNOB_PROBLEMS, PROBLEMS, SIZE_KEY, SIZES, T_COO
 
 def parse_names(text: str | None, allowed: tuple[str, ...], what: str) -> list[str]:
     """A comma list of names, each checked against ``allowed`` (SceneError: exit 2)."""
-    if not text:
+    if text is None:
         return list(allowed)
     names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:  # an empty --problems '' is a mistake, not "all of them"
+        raise SceneError(f"no {what} named in '{text}': allowed {', '.join(allowed)}")
     for name in names:
         if name not in allowed:
             raise SceneError(f"unknown {what} '{name}': allowed {', '.join(allowed)}")

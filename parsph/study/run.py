@@ -6,7 +6,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from parsph.errors import SceneError
+from parsph.errors import SceneError, Stopped
 from parsph.study.case import case_result
 from parsph.study.plan import parse_names, parse_sizes, plan
 from parsph.study.report import write_outputs
@@ -38,7 +38,14 @@ def run_study(problems: str | None, knobs: str | None, mode: str, n_text: str | 
     for i, case in enumerate(cases, 1):
         key = scene_key(case)  # the default shared by several knobs runs once
         if key not in seen:
-            seen[key] = case_result(case, comm, ranks)
+            try:
+                seen[key] = case_result(case, comm, ranks)
+            except Stopped as exc:  # keep the finished cases, then stop
+                if rows:
+                    write_outputs(rows, Path(out), cmd, mode, ranks, time.perf_counter() - t0)
+                kept = f"the finished are in {out}/study.csv" if rows else "none finished"
+                raise Stopped(f"{exc}: the study stopped after {len(rows)} of {len(cases)} "
+                              f"cases ({kept})") from None
         row = {**asdict(case), **seen[key]}
         rows.append(row)
         print(f"[{i:>3}/{len(cases)}] {progress_line(row)}", flush=True)
