@@ -6,46 +6,8 @@ import argparse
 import sys
 import traceback
 
+from parsph.cli_args import check_writable, count_list, positive_int
 from parsph.errors import ParsphError, RankError, output_closed
-
-
-def _positive_int(text: str) -> int:
-    """An argparse type: an integer of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
-    return value
-
-
-def _check_writable(path: str) -> None:
-    """A one-line error now if ``path`` cannot be written or appended to (its folder
-    is made): before the work whose result it is to hold, not after it."""
-    import os
-    from pathlib import Path
-
-    folder = Path(path).resolve().parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ParsphError(f"cannot make the folder of {path}: {e.strerror}") from e
-    if Path(path).is_dir() or not os.access(folder, os.W_OK):
-        raise ParsphError(f"cannot write to {path}: not a writable file")
-
-
-def _count_list(least: int):
-    """An argparse type: a comma list of counts of at least ``least`` (1e4 is allowed)."""
-    def parse(text: str) -> list[int]:
-        try:
-            values = [int(float(x)) for x in text.split(",") if x.strip()]
-        except (ValueError, OverflowError):
-            raise argparse.ArgumentTypeError(f"not a comma list of numbers: {text!r}") from None
-        if not values or min(values) < least:
-            raise argparse.ArgumentTypeError(f"needs numbers of at least {least}: {text!r}")
-        return values
-    return parse
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -83,12 +45,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("case", nargs="?", default="hydro_box",
                    help="benchmark case: hydro_box (64,000), sedov (32^3), evrard (51,000), "
                         "plummer (100,000, gravity only), snapshot (writer throughput, 100^3)")
-    p.add_argument("--steps", type=_positive_int, default=5,
+    p.add_argument("--steps", type=positive_int, default=5,
                    help="timed steps (after two warm-up steps)")
-    p.add_argument("--n", type=_positive_int, default=None,
+    p.add_argument("--n", type=positive_int, default=None,
                    help="lattice points per axis (hydro_box, sedov) or particles (evrard, "
                         "plummer)")
-    p.add_argument("--sizes", type=_count_list(2), default=None, metavar="LIST",
+    p.add_argument("--sizes", type=count_list(2), default=None, metavar="LIST",
                    help="cost against N: comma list of particle numbers (e.g. "
                         "1e4,1e5,1e6), one rank each, with power-law and N log N fits")
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
@@ -97,17 +59,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--history", default=None, metavar="FILE",
                    help="append the single-case figure (with its machine score and commit) "
                         "to this JSON-lines history, e.g. docs/bench/history.jsonl")
-    p.add_argument("--volume", type=_count_list(1), default=None, metavar="LIST",
+    p.add_argument("--volume", type=count_list(1), default=None, metavar="LIST",
                    help="communication volume per rank at these rank counts (e.g. 2,4,8,16; "
                         "oversubscribed), fitted and projected to 64-1024 ranks and "
                         "10^7-10^9 particles")
-    p.add_argument("--weak", type=_positive_int, default=None, metavar="N_PER_RANK",
+    p.add_argument("--weak", type=positive_int, default=None, metavar="N_PER_RANK",
                    help="with --volume: weak scaling, N = N_PER_RANK x ranks particles (on "
                         "hydro_box and sedov the nearest cube)")
     p.add_argument("--volume-compare", default=None, metavar="JSON,JSON,...",
                    help="collectives of stored --volume results at equal rank counts and "
                         "different N: the exponent e of collective bytes ~ N^e")
-    p.add_argument("--block", type=_positive_int, default=None, metavar="LEVELS",
+    p.add_argument("--block", type=positive_int, default=None, metavar="LEVELS",
                    help="block time steps: run the scene CASE (any catalogue scene, e.g. "
                         "capture) to its t_end with global steps and with LEVELS levels")
     p.add_argument("--t-end", type=float, default=None,
@@ -127,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--n", default=None, metavar="F|P=N,...",
                    help="a factor on the particle numbers (e.g. 0.5), or sizes per problem "
                         "(e.g. sod=256,sedov=20: left-state particles, lattice side, particles)")
-    p.add_argument("--ranks", type=_positive_int, default=1,
+    p.add_argument("--ranks", type=positive_int, default=1,
                    help="run each case under mpirun -n RANKS (default: in this process)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true",
@@ -135,7 +97,7 @@ def _parser() -> argparse.ArgumentParser:
     mode.add_argument("--full", action="store_true", help="the sizes of the validation tests")
     p.add_argument("--out", default="study", help="output folder (default study/)")
     p = sub.add_parser("warmup", help="compile and cache the numba kernels")
-    p.add_argument("--jobs", type=_positive_int, default=None,
+    p.add_argument("--jobs", type=positive_int, default=None,
                    help="compiling processes (default: 2 on a machine with two or more "
                         "cores, 1 under an MPI launcher)")
     from parsph.cli_pictures import add_parsers
@@ -181,6 +143,9 @@ def _dispatch(args, comm) -> int:
     from parsph.errors import SceneError
     from parsph.scene import catalogue, load_scene, scene_description
 
+    if getattr(args, "out", None) == "":  # an unset variable in a job script
+        raise ParsphError(f"{args.command} --out needs a path (it was given an empty one)")
+
     if args.command == "scenes":
         if comm.Get_rank() == 0:
             for name, path in sorted(catalogue().items()):
@@ -190,7 +155,7 @@ def _dispatch(args, comm) -> int:
         from parsph.cli_pictures import pictures
 
         if args.out:
-            _check_writable(args.out)
+            check_writable(args.out)
         if comm.Get_rank() == 0:
             pictures(args)
         return 0
@@ -200,7 +165,7 @@ def _dispatch(args, comm) -> int:
         text = scene_reference()
         if comm.Get_rank() == 0:
             if args.out:
-                _check_writable(args.out)
+                check_writable(args.out)
                 try:
                     with open(args.out, "w") as f:
                         f.write(text)
@@ -228,9 +193,11 @@ def _dispatch(args, comm) -> int:
                              or args.block is not None or args.case == "snapshot"):
             raise ParsphError("--history keeps the figures of a single-case bench (not of "
                               "--sizes, --volume, --block, --scaling or the snapshot bench)")
+        if args.t_end is not None and args.block is None:
+            raise ParsphError("--t-end goes with --block LEVELS (the end time of both runs)")
         for path in (args.history, args.json):
             if path:
-                _check_writable(path)  # before the run, not after it
+                check_writable(path)  # before the run, not after it
         if args.sizes:
             size_bench(args.case, args.sizes, args.steps, args.json, comm, args.set)
             return 0
@@ -272,6 +239,11 @@ def _dispatch(args, comm) -> int:
             raise SceneError("give either a scene or --restart CHECKPOINT, not both")
         sim = Simulation.from_checkpoint(args.restart, comm=comm, out_dir=args.out,
                                          sets=args.set, quiet=args.quiet)
+        rp = sim.scene.run
+        if sim.t >= rp.t_end * (1 - 1e-12) or (rp.max_steps and sim.step_count >= rp.max_steps):
+            raise ParsphError(f"the checkpoint is at step {sim.step_count}, t = {sim.t:.6g}: "
+                              f"run.t_end = {rp.t_end:.6g} and run.max_steps = {rp.max_steps} "
+                              "leave no step to run (raise them with --set)")
         sim.run()
         return 0
     scene = load_scene(args.scene, args.set)

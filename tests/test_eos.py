@@ -241,3 +241,21 @@ def test_temperature_round_trip(table):
 
 def test_table_is_built_once():
     assert h2_he.h2_he_table(X, Y, T_DISS) is h2_he.h2_he_table(X, Y, T_DISS)
+
+
+def test_a_density_whose_square_overflows_is_refused(tmp_path):
+    """rho^2 beyond the float range made P/rho^2, and so the pressure force, 0 with
+    only a warning; such a density (in the scene's units) stops the run in one line."""
+    from mpi4py import MPI
+
+    from parsph.engine import Simulation
+    from parsph.errors import RankError
+    from parsph.scene import load_scene
+
+    def sim(rho):
+        return Simulation(load_scene("box", ["initial.n=6", f"initial.rho={rho}"]),
+                          comm=MPI.COMM_SELF, out_dir=tmp_path / str(rho), quiet=True)
+
+    with pytest.raises(RankError, match="rho\\^2 in P/rho\\^2 leaves the float range"):
+        sim(1e300).initialise()
+    sim(1e150).initialise()  # large, but its square is a float: the run goes on

@@ -135,3 +135,17 @@ def test_sizes_need_two_particle_numbers():
     for sizes in ([10000], [27, 30]):  # 30 and 27 particles are both a lattice of 3^3
         with pytest.raises(ParsphError, match="at least two different"):
             size_bench("hydro_box", sizes, 1, None, MPI.COMM_SELF)
+
+
+def test_arguments_that_would_do_nothing_are_said(tmp_path):
+    """A restart with no step left, an empty --out, --t-end without --block: one line
+    and a non-zero exit instead of a run that does nothing or goes elsewhere."""
+    sod(tmp_path, ["run.max_steps=4", "checkpoint.every_steps=4"]).run()
+    cases = [(["run", "--restart", str(tmp_path / "checkpoint_00000004.h5")], "no step to run"),
+             (["run", "sod", "--out", ""], "needs a path"),
+             (["bench", "hydro_box", "--t-end", "1"], "--t-end goes with --block")]
+    for args, word in cases:
+        p = subprocess.run(PARSPH + args, capture_output=True, text=True, timeout=120,
+                           cwd=tmp_path)
+        assert p.returncode != 0 and word in p.stderr, p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1, p.stderr

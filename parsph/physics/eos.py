@@ -14,9 +14,12 @@ from __future__ import annotations
 import numpy as np
 
 from parsph.effects import Effect
+from parsph.errors import RankError
 from parsph.physics.h2_he import h2_he_table, pressure_h2_he
 from parsph.units import Units
 
+#: densities from which rho^2 overflows (the largest float is 1.8e308)
+RHO_LIMIT = 1e154
 #: adiabatic exponents of the barotropic pieces (Bate 1998 style): isothermal,
 #: molecular and opaque, dissociating, atomic
 BAROTROPIC_GAMMAS = (1.0, 7.0 / 5.0, 1.1, 5.0 / 3.0)
@@ -106,6 +109,10 @@ class EquationOfState(Effect):
             P, c = pressure_polytropic(rho, p.K, p.gamma)
         s["P"][own] = P
         s["cs"][own] = c
+        big = float(rho.max(initial=0.0))
+        if RHO_LIMIT <= big < np.inf:  # P/rho^2 would be 0 and the pressure force gone
+            raise RankError(f"a density of {big:.3g} in the scene's units: rho^2 in P/rho^2 "
+                            "leaves the float range; choose [units] that bring it nearer 1")
         s["prho2"][own] = P / (rho * rho)
 
     def energies(self, ctx) -> dict:
