@@ -35,6 +35,18 @@ class RankError(RuntimeError):
     exit_code = 3
 
 
+#: what h5py raises on a damaged file: a bad superblock or a short file (OSError), a
+#: broken link table or heap (RuntimeError), an unreadable object header (KeyError), a
+#: garbled dataspace or datatype (ValueError, TypeError)
+H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+
+
+def h5_why(exc: Exception) -> str:
+    """HDF5's words of an H5_ERRORS exception (a KeyError's str() adds quotes)."""
+    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    return str(text) or type(exc).__name__
+
+
 #: the exit status of a command whose output's reader went away (128 + SIGPIPE)
 CLOSED_PIPE_STATUS = 141
 

@@ -66,7 +66,15 @@ class Units:
         if (mass is None) != (length is None):
             raise SceneError("units.mass and units.length must be given together "
                              "(both 'none' for dimensionless code units)")
-        return cls() if mass is None else cls.from_cgs(mass, length)
+        if mass is None:
+            return cls()
+        bad = _unrepresentable(mass, length)
+        if bad:
+            raise SceneError(f"units.mass = {params.mass!r} and units.length = "
+                             f"{params.length!r}: {bad} in double precision; every derived "
+                             "unit must be a finite, nonzero number in cgs (choose units "
+                             "nearer the scene's own scales)")
+        return cls.from_cgs(mass, length)
 
     @property
     def velocity_cm_s(self) -> float:
@@ -134,6 +142,47 @@ def code_unit(dims: tuple[int, int, int]) -> str:
     parts = [f"{name}**{e}" if e != 1 else name
              for name, e in zip(("code_length", "code_mass", "code_time"), dims) if e != 0]
     return "*".join(parts) or "dimensionless"
+
+
+#: derived units as (length, mass, time) exponents: snapshots write each as a cgs factor
+#: and the physics divides by them, so each must be a finite, nonzero double
+DERIVED: dict[str, tuple[int, int, int]] = {
+    "time": (0, 0, 1), "velocity": (1, 0, -1), "acceleration": (1, 0, -2),
+    "specific energy": (2, 0, -2), "specific energy rate": (2, 0, -3), "energy": (2, 1, -2),
+    "density": (-3, 1, 0), "column density": (-2, 1, 0), "pressure": (-1, 1, -2)}
+
+
+def _unrepresentable(mass_g: float, length_cm: float) -> str:
+    """Which derived unit of this mass and length is 0 or beyond a double ("" if none),
+    each computed the ways the code computes it."""
+    try:
+        u = Units.from_cgs(mass_g, length_cm)
+    except (OverflowError, ZeroDivisionError):  # L^3 or G M beyond a double
+        return "the time unit sqrt(L^3 / (G M)) overflows"
+    ways = [(f"the {name} unit", lambda d=dims: u.cgs_factor(d)) for name, dims in DERIVED.items()]
+    ways += [("the velocity unit", lambda: u.velocity_cm_s),
+             ("the specific energy unit", lambda: u.energy_per_mass_cgs),
+             ("the density unit", lambda: u.mass_g / u.length_cm**3),
+             ("G in code units", lambda: u.G), ("k_B / m_H in code units", lambda: u.gas_constant)]
+    ways += [(f"the snapshot's {name}", lambda v=v: v) for name, v in _gadget_or_none(u).items()]
+    for what, way in ways:
+        try:
+            value = way()
+        except (OverflowError, ZeroDivisionError):  # a power or a quotient beyond a double
+            return f"{what} overflows"
+        if value == 0.0:
+            return f"{what} is 0"
+        if not math.isfinite(value):
+            return f"{what} overflows"
+    return ""
+
+
+def _gadget_or_none(u: Units) -> dict[str, float]:
+    """The snapshot header's unit attributes, or one overflowing entry if they overflow."""
+    try:
+        return u.gadget_attributes()
+    except (OverflowError, ZeroDivisionError):
+        return {"UnitEnergy_in_cgs": math.inf}
 
 
 def _unit_value(key: str, value: str | float, names: dict[str, float]) -> float | None:

@@ -8,6 +8,7 @@ removed, or whole tables replaced by scalars or removed. A fixed seed makes the
 set the same every time."""
 import math
 import random
+import re
 import typing
 
 import h5py
@@ -20,6 +21,9 @@ from parsph.params import fields_of
 from parsph.scene import catalogue
 from parsph.scene.load import read_toml
 from parsph.scene.tables import TABLES
+
+#: the one line of an error: met by every rank, or by one rank alone (a RankError)
+ERROR_LINE = re.compile(r"parsph: error( \(rank \d+\))?: ")
 
 #: catalogue scenes that start from no stored glass or star, with their sizes cut
 SMALL = {
@@ -213,7 +217,8 @@ def test_mutated_scenes_end_in_one_line(tmp_path, monkeypatch, capsys):
             except Exception as exc:  # noqa: BLE001 (any failure to read is the finding)
                 unreadable.append(f"{snap.name}: {exc}")
             read += 1
-        said = [line for line in err.splitlines() if line.startswith("parsph: error: ")]
+        # an error every rank meets, or one met on a rank alone (RankError)
+        said = [line for line in err.splitlines() if ERROR_LINE.match(line)]
         if rc not in (0, 2, 3) or "Traceback" in err or unreadable or len(said) != (rc != 0):
             failures.append(f"{name} with {'; '.join(done)}: exit {rc}, {unreadable}\n{err}")
     assert not failures, "\n".join(failures)

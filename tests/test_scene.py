@@ -123,3 +123,143 @@ def test_check_cli_ok_and_set_error():
     p = subprocess.run(PARSPH + ["check", "sod", "--set", "hydro.n_neigh=-3"], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 2 and "hydro.n_neigh = -3" in p.stderr
+
+
+def check_error(path) -> str:
+    """The one line `parsph check` prints for a refused scene file (status 2, no traceback)."""
+    p = subprocess.run(PARSPH + ["check", str(path)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    return lines[0]
+
+
+def test_non_utf8_scene_file_is_one_clear_error(tmp_path):
+    path = tmp_path / "x.toml"
+    path.write_bytes(b'[run]\nname = "\xff\xfe"\n[initial]\nkind="lattice"\n')
+    with pytest.raises(SceneError, match=r"x.toml: not a UTF-8 text file \(byte 0xff at "
+                       r"offset 14\)"):
+        read_toml(path)
+    junk = tmp_path / "junk.toml"
+    junk.write_bytes(bytes(range(128, 256)) * 20)
+    assert "not a UTF-8 text file (byte 0x80 at offset 0)" in check_error(junk)
+
+
+def test_scene_file_with_a_byte_order_mark_loads(tmp_path):
+    """Windows editors start UTF-8 files with a BOM: the scene reads as without it."""
+    text = catalogue()["sod"].read_text()
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert read_toml(path) == base()
+    assert load_scene(str(path)) == load_scene("sod")
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xef\xbb\xbfname = \"\xff\"\n")
+    with pytest.raises(SceneError, match="byte 0xff at offset 11"):  # offsets count the BOM
+        read_toml(bad)
+
+
+@pytest.mark.parametrize("text", ["a=" + "[" * 5000 + "]" * 5000,
+                                  "a=" + "{b=" * 3000 + "1" + "}" * 3000,
+                                  '[initial]\nkind="lattice"\nn=' + "[" * 40 + "]" * 40])
+def test_deeply_nested_toml_is_one_clear_error(tmp_path, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text + "\n")
+    with pytest.raises(SceneError, match="deep.toml: nested too deeply"):
+        read_toml(path)
+
+
+def test_deeply_nested_set_value_is_one_clear_error():
+    with pytest.raises(SceneError, match="--set initial.n: nested too deeply"):
+        apply_overrides(base(), ["initial.n=" + "[" * 5000 + "]" * 5000])
+
+
+def test_integer_beyond_pythons_digit_limit():
+    """A --set integer of 5000 digits: the clean error a TOML file's long integer gets,
+    not int()'s ValueError."""
+    digits = "9" * 5000
+    with pytest.raises(SceneError, match="--set initial.n: an integer of more than .* digits; "
+                       "expected an integer of at most 63 bits") as exc:
+        load_scene("box", [f"initial.n={digits}"])
+    assert digits not in str(exc.value)
+    p = subprocess.run(PARSPH + ["check", "box", "--set", f"initial.n={digits}"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "at most 63 bits" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_integer_beyond_pythons_digit_limit_in_a_file(tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text(f'[run]\nname = "x"\n[initial]\nkind="lattice"\nn={"9" * 5000}\n')
+    assert "big.toml line 5: an integer of more than" in check_error(path)
+
+
+UNITS_SCENE = """[eos]
+kind="ideal"
+[hydro]
+[initial]
+kind="lattice"
+n=8
+[domain]
+periodic=[true,true,true]
+[units]
+mass={m}
+length={l}
+"""
+
+
+@pytest.mark.parametrize("mass,length,expect", [
+    ("1e-308", "1e-308", "the time unit is 0"),       # ZeroDivisionError when writing a snapshot
+    ("1e308", "1e308", "the time unit sqrt(L^3 / (G M)) overflows"),  # OverflowError in check
+    ("1e-320", "1.0", "overflows"),                    # G M is 0
+    ("1e300", "1e-100", "unit is 0"),
+    ("1e-300", "1e100", "overflows"),
+    ("1e300", "1e100", "the energy unit overflows"),   # a finite time, an infinite M v^2
+])
+def test_units_whose_derived_units_leave_double_precision(tmp_path, mass, length, expect):
+    path = tmp_path / "units.toml"
+    path.write_text(UNITS_SCENE.format(m=mass, l=length))
+    line = check_error(path)
+    assert "units.mass" in line and "units.length" in line and expect in line, line
+    assert "finite, nonzero" in line
+
+
+def test_units_far_from_one_but_representable_are_accepted(tmp_path):
+    path = tmp_path / "units.toml"
+    path.write_text(UNITS_SCENE.format(m="1e40", l="1e20"))
+    assert load_scene(str(path)).units.mass == 1e40
+
+
+@pytest.mark.parametrize("name,expect", [
+    ("a\u0000b", "no control characters"),
+    ("line\nbreak", "no control characters"),
+    ("../../esc", "without '/'"),
+    ("/tmp/abs", "without '/'"),
+    ("a\\b", "without '/' or '\\'"),
+    ("", "must name a folder"),
+    (".", "must name a folder"),
+    ("..", "must name a folder"),
+    ("x" * 300, "at most 200 bytes"),
+    ("\u00e9" * 101, "at most 200 bytes"),  # 101 characters, 202 bytes
+])
+def test_run_name_must_be_a_plain_folder_name(name, expect):
+    raw = base()
+    raw["run"]["name"] = name
+    msg = error_of(raw)
+    assert msg.startswith("run.name = ") and expect in msg, msg
+    assert len(msg) < 200, msg
+
+
+def test_run_name_with_nul_in_a_file_is_refused_by_check(tmp_path):
+    """check refuses it, instead of a run failing in the snapshot writer after making the
+    run folder."""
+    text = catalogue()["sod"].read_text()
+    path = tmp_path / "nul.toml"
+    path.write_text(text.replace('name = "sod"', 'name = "a\\u0000b"', 1))
+    assert read_toml(path)["run"]["name"] == "a\0b"
+    assert "run.name = 'a\\x00b': must hold no control characters" in check_error(path)
+
+
+def test_run_name_plain_names_are_accepted():
+    for name in ("run", "sod-512_v2", "caf\u00e9 run", "x" * 200, "...", "a.b"):
+        raw = base()
+        raw["run"]["name"] = name
+        assert build_scene(raw).run.name == name

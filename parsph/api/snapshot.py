@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from parsph.errors import ParsphError
+from parsph.errors import H5_ERRORS, ParsphError, h5_why
 from parsph.particles import FIELDS
 
 if TYPE_CHECKING:
@@ -47,8 +47,8 @@ class Snapshot:
         try:
             with h5py.File(self.path, "r") as f:
                 self._read_header(f)
-        except (OSError, KeyError, ValueError) as exc:
-            raise not_a_snapshot(path, str(exc) or type(exc).__name__) from None
+        except H5_ERRORS as exc:  # a damaged file: HDF5's words say where
+            raise not_a_snapshot(path, h5_why(exc)) from None
         self._cache: dict[str, np.ndarray] = {}
 
     def _read_header(self, f) -> None:
@@ -65,7 +65,8 @@ class Snapshot:
         self.step: int = int(h.get("Step", 0))
         self.fields: tuple[str, ...] = tuple(f["PartType0"])
         #: number of particles
-        self.n: int = int(f["PartType0"][self.fields[0]].shape[0]) if self.fields else 0
+        shape = f["PartType0"][self.fields[0]].shape if self.fields else None
+        self.n: int = int(shape[0]) if shape else 0  # None or (): no rows (a scalar)
         params = f["Parameters"].attrs if "Parameters" in f else {}
         self.source: dict | None = json.loads(params["scene_json"]) \
             if "scene_json" in params else None
@@ -133,8 +134,11 @@ class Snapshot:
         if ds not in self._cache:
             import h5py
 
-            with h5py.File(self.path, "r") as f:
-                self._cache[ds] = f["PartType0"][ds][...]
+            try:
+                with h5py.File(self.path, "r") as f:
+                    self._cache[ds] = f["PartType0"][ds][...]
+            except H5_ERRORS as exc:  # damage past the header, or the file changed since
+                raise not_a_snapshot(self.path, f"/PartType0/{ds}: {h5_why(exc)}") from None
         # a copy: changing the array in place must not change the next read
         return unyt_array(self._cache[ds].copy(), code_unit(DATASET_DIMS.get(ds, (0, 0, 0))),
                           registry=self.registry)

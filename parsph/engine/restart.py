@@ -31,7 +31,9 @@ def restore(cls, path, comm=None, out_dir=None, sets=None, quiet: bool = False):
     from parsph.scene import apply_overrides, build_scene
 
     dom = Domain(comm)
-    source, state, fields = read_checkpoint(path, part=(dom.rank, dom.size))
+    # collective: an unreadable or damaged file ends every rank with the same line
+    # (rank r reads slab r, so damage may show on some ranks only)
+    source, state, fields = read_checkpoint(path, domain=dom)
     scene = build_scene(apply_overrides(source, sets or []))
     n = fields["pos"].shape[0]
     fields.setdefault("cost", np.ones(n, np.int64))  # load-balance weights: any will do

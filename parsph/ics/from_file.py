@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from parsph.errors import SceneError
+from parsph.errors import H5_ERRORS, SceneError, h5_why
 from parsph.ics.share import WHOLE, Share
 from parsph.params import param
 
@@ -35,10 +35,16 @@ class FromFile:
         if not path.is_file():
             raise SceneError(f"initial.file = '{p.file}': no such file")
         try:
-            with h5py.File(path, "r") as f:
-                return _read(f, path, scene, share)
+            f = h5py.File(path, "r")
         except OSError as exc:
-            raise SceneError(f"initial.file = '{p.file}': not a readable HDF5 file ({exc})") from None
+            raise SceneError(f"initial.file = '{p.file}': not a readable HDF5 file "
+                             f"({exc})") from None
+        try:
+            with f:
+                return _read(f, path, scene, share)
+        except H5_ERRORS as exc:  # damage past the superblock: HDF5's words say where
+            raise SceneError(f"initial.file = '{p.file}': the file is damaged "
+                             f"({h5_why(exc)})") from None
 
 
 def _read(f: h5py.File, path: Path, scene, share: Share) -> dict:
@@ -47,14 +53,20 @@ def _read(f: h5py.File, path: Path, scene, share: Share) -> dict:
     g = f["PartType0"]
     if "Coordinates" not in g:
         raise SceneError(f"{path}: missing dataset /PartType0/Coordinates")
-    n = g["Coordinates"].shape[0]
+    shape = g["Coordinates"].shape
+    if shape is None or len(shape) != 2 or shape[1] != 3:
+        raise SceneError(f"{path}: /PartType0/Coordinates must be an (N, 3) array, not of "
+                         f"shape {shape}")
+    n = shape[0]
+    if n == 0:
+        raise SceneError(f"{path}: /PartType0/Coordinates holds no particles")
     lo, hi = share.rows(n)
 
     def need(name: str, shape_tail=()) -> np.ndarray:
         if name not in g:
             raise SceneError(f"{path}: missing dataset /PartType0/{name}")
         shape = g[name].shape
-        if shape[1:] != shape_tail:
+        if shape is None or len(shape) == 0 or shape[1:] != shape_tail:
             raise SceneError(f"{path}: /PartType0/{name} has shape {shape}, expected "
                              f"(n{''.join(', ' + str(t) for t in shape_tail)})")
         if shape[0] != n:
@@ -69,7 +81,8 @@ def _read(f: h5py.File, path: Path, scene, share: Share) -> dict:
         out["mass"] = need("Masses")
     else:
         table = f["Header"].attrs.get("MassTable", np.zeros(6)) if "Header" in f else np.zeros(6)
-        if not table[0] > 0:
+        table = np.ravel(table)  # a scalar or an empty attribute: no mass either
+        if not (table.size and table[0] > 0):
             raise SceneError(f"{path}: missing dataset /PartType0/Masses and no MassTable[0]")
         out["mass"] = np.full(hi - lo, float(table[0]))
     _positive(out["mass"], path, "Masses", lo)
@@ -99,7 +112,8 @@ def duplicate_message(p: "FromFile.Params", first: tuple[int, int]) -> str:
 
 def _finite(arr: np.ndarray, path: Path, name: str, lo: int) -> None:
     """Rows of global index lo.. are finite."""
-    bad = ~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1)
+    # over the trailing axes, not a reshape: a rank may get no rows (more ranks than rows)
+    bad = ~np.isfinite(arr).all(axis=tuple(range(1, arr.ndim)))
     if bad.any():
         raise SceneError(f"{path}: /PartType0/{name} has non-finite values; the first at index "
                          f"{lo + int(np.flatnonzero(bad)[0])}")

@@ -7,23 +7,27 @@ other through SPH pressure, velocities damped after every step) and stored
 (``$PARSPH_CACHE`` or ``~/.cache/parsph``, one HDF5 file per (particles,
 neighbours, seed)). This module only names, reads and writes those files: a
 generator asked for a glass that is not stored raises a SceneError that says
-how to make it."""
+how to make it. A stored file that cannot be read counts as not stored (see
+:meth:`GlassRequest.stored`): preparation makes it again and overwrites it."""
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from parsph.errors import SceneError
+from parsph.errors import H5_ERRORS, SceneError, h5_why
 from parsph.ics.share import MAX_PARTICLES, WHOLE, Share, uniforms, with_ids
 from parsph.params import param
 
 #: how to make what a generator finds missing (one line, for the error message)
 PREPARE_HINT = ("make it with 'parsph prepare SCENE' ('parsph run' does it too) or, in "
                 "Python, parsph.prepare.simulation(scene)")
+#: the unreadable glasses this process has said so of (once each)
+_said_unreadable: set[str] = set()
 
 
 def cache_root() -> Path:
@@ -33,6 +37,21 @@ def cache_root() -> Path:
 
 def cache_dir() -> Path:
     return cache_root() / "glass"
+
+
+def unreadable(path: Path) -> str | None:
+    """Why the glass file at ``path`` cannot be read, None if it can: it opens, its
+    Coordinates are an (N, 3) array and their first and last rows read (metadata
+    only: a glass may be large, and its values carry no checksum)."""
+    try:
+        with h5py.File(path, "r") as f:
+            d = f["Coordinates"]
+            if len(d.shape or ()) != 2 or d.shape[1] != 3 or d.shape[0] == 0:
+                return f"Coordinates of shape {d.shape}"
+            _ = d[:1], d[-1:]  # the data lie within the file
+    except H5_ERRORS as exc:
+        return h5_why(exc)
+    return None
 
 
 def glass_path(n: int, n_neigh: int, seed: int) -> Path:
@@ -55,6 +74,20 @@ class GlassRequest:
     def describe(self) -> str:
         return f"a glass of {self.n} particles (n_neigh {self.n_neigh}, seed {self.seed})"
 
+    def stored(self) -> bool:
+        """Whether the glass is stored and readable: a file cut short (a full disk, a
+        killed job) or damaged counts as not stored, so preparation (on rank 0) makes
+        it again and overwrites it; the first such check in a process says so."""
+        path = self.path
+        if not path.is_file():
+            return False
+        why = unreadable(path)
+        if why is not None and str(path) not in _said_unreadable:
+            _said_unreadable.add(str(path))
+            print(f"parsph: the cached glass {path} is unreadable ({why}); making it again",
+                  file=sys.stderr, flush=True)
+        return why is None
+
 
 def missing(what: str, path: Path) -> SceneError:
     """The error of a generator whose prepared input is not stored."""
@@ -69,8 +102,16 @@ def glass(n: int, n_neigh: int = 50, seed: int = 1, lo: int = 0,
     req = GlassRequest(n, n_neigh, seed)
     if not req.path.exists():
         raise missing(req.describe(), req.path)
-    with h5py.File(req.path, "r") as f:
-        return f["Coordinates"][lo:n if hi is None else hi]
+    try:
+        with h5py.File(req.path, "r") as f:
+            d = f["Coordinates"]
+            if d.shape != (n, 3):
+                raise ValueError(f"Coordinates of shape {d.shape}, expected ({n}, 3)")
+            return d[lo:n if hi is None else hi]
+    except H5_ERRORS as exc:  # e.g. under --no-prepare, which makes nothing
+        raise SceneError(f"the cached glass {req.path} is unreadable "
+                         f"({h5_why(exc)}): delete it, and 'parsph run' "
+                         "or 'parsph prepare SCENE' makes it again") from None
 
 
 def write_glass(path: Path, pos: np.ndarray, noise: list[float]) -> None:

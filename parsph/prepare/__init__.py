@@ -39,7 +39,14 @@ MAX_DEPTH = 4
 
 def missing(scene) -> list:
     """The scene's requirements that are not stored yet (this process's view)."""
-    return [r for r in requirements(scene) if not r.path.exists()]
+    return [r for r in requirements(scene) if not _stored(r)]
+
+
+def _stored(req) -> bool:
+    """Whether a requirement is stored: its own check where it has one (a glass file
+    must also be readable), else that its file exists."""
+    check = getattr(req, "stored", None)
+    return check() if check is not None else req.path.exists()
 
 
 def prepare(scene, comm=None) -> None:

@@ -9,8 +9,11 @@ from pathlib import Path
 from parsph.errors import SceneError
 from parsph.scene.build import build_scene
 from parsph.scene.model import Scene
-from parsph.scene.overrides import apply_overrides
+from parsph.scene.overrides import apply_overrides, parse_toml
 from parsph.scene.validate import nearest
+
+#: what Windows editors write at the start of a UTF-8 file
+BOM = b"\xef\xbb\xbf"
 
 
 def catalogue() -> dict[str, Path]:
@@ -19,9 +22,24 @@ def catalogue() -> dict[str, Path]:
     return {Path(p.name).stem: Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
 
 
+def read_text(path: Path) -> str:
+    """The text of a scene file, UTF-8 with or without a byte-order mark (anything else,
+    or a file that cannot be read: SceneError)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SceneError(f"cannot read scene '{path}': {exc.strerror}") from None
+    skip = len(BOM) if data.startswith(BOM) else 0
+    try:
+        return data[skip:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: not a UTF-8 text file (byte 0x{data[skip + exc.start]:02x} "
+                         f"at offset {skip + exc.start})") from None
+
+
 def scene_description(path: Path) -> str:
     """First comment line of a scene file."""
-    for line in path.read_text().splitlines():
+    for line in read_text(path).splitlines():
         if line.startswith("#"):
             return line.lstrip("# ").strip()
     return ""
@@ -44,11 +62,9 @@ def resolve(name_or_path: str) -> Path:
 def read_toml(path: Path) -> dict:
     """The parsed TOML document of a scene file (bad TOML or a missing file: SceneError)."""
     try:
-        return tomllib.loads(path.read_text())
+        return parse_toml(read_text(path), str(path))
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: invalid TOML: {exc}") from None
-    except OSError as exc:
-        raise SceneError(f"cannot read scene '{path}': {exc.strerror}") from None
 
 
 def load_scene(name_or_path: str | None, sets: list[str] | None = None) -> Scene:

@@ -9,11 +9,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from parsph.params import param
+from parsph.scene.validate import MAX_NAME_BYTES, check_file_name
 
 
 @dataclass(frozen=True)
 class RunParams:
-    name: str = param("run", "name of the run, used for the output folder")
+    name: str = param("run", "name of the run and of its output folder in runs/: a plain "
+                      "folder name (no slash, backslash or control character; not '.' or "
+                      f"'..'), at most {MAX_NAME_BYTES} bytes")
     t_end: float = param(1.0, "end time of the run", unit="time", min=0.0, min_exclusive=True)
     max_steps: int = param(0, "stop after this many steps (0: no limit)", min=0)
     stop_density: float = param(0.0, "stop once the peak density reaches this, e.g. when a "
@@ -27,6 +30,10 @@ class RunParams:
     snapshots: bool = param(True, "write HDF5 snapshots")
     threads: int = param(1, "numba threads per rank for the neighbour search, density, force "
                          "and gravity loops (the same bits for any number)", min=1)
+
+    def __post_init__(self) -> None:
+        # here, not in the validator: a Python-API scene and a restart build RunParams too
+        check_file_name("run.name", self.name)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import difflib
 import math
 import types
 import typing
+import unicodedata
 from typing import Any
 
 from parsph.errors import SceneError
@@ -87,6 +88,29 @@ def _check_range(where: str, value: Any, f: dataclasses.Field) -> None:
             bad |= v > m["max"]
         if bad:
             raise SceneError(f"{where} = {value!r}: allowed {allowed_text(f)}")
+
+
+#: longest file name a scene may give, in UTF-8 bytes: file systems allow 255, and the
+#: name may gain suffixes
+MAX_NAME_BYTES = 200
+
+
+def check_file_name(where: str, name: str) -> None:
+    """A string that becomes one file or folder name (``run.name``: ``runs/<name>``): not
+    empty, not '.' or '..', no path separator (it would write outside ``runs/``), no control
+    character (NUL ends a C string, HDF5 refuses it), at most :data:`MAX_NAME_BYTES` bytes."""
+    bad = ""
+    if name in ("", ".", ".."):
+        bad = "must name a folder (not empty, '.' or '..')"
+    elif "/" in name or "\\" in name:
+        bad = "must be a plain name, without '/' or '\\' (it names a folder inside runs/)"
+    elif any(unicodedata.category(c) in ("Cc", "Cs") for c in name):
+        bad = "must hold no control characters (such as NUL or a line break)"
+    elif len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        bad = f"must be at most {MAX_NAME_BYTES} bytes long (it names a folder)"
+    if bad:
+        shown = repr(name) if len(name) <= 60 else repr(name[:40]) + f"... ({len(name)} chars)"
+        raise SceneError(f"{where} = {shown}: {bad}")
 
 
 def build_params(table: str, cls: type, raw: dict, skip: tuple[str, ...] = ()) -> Any:
