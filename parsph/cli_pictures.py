@@ -9,6 +9,8 @@ from pathlib import Path
 from parsph.errors import ParsphError
 
 IMAGES = ["column", "slice", "temperature", "molecular"]
+#: the widest image or movie frame (8,192 pixels across: about 0.5 GB a frame)
+MAX_NPIX = 8192
 
 
 def _window_options(p: argparse.ArgumentParser, npix: int) -> None:
@@ -55,8 +57,8 @@ def add_parsers(sub) -> None:
 def pictures(args) -> None:
     """Run ``parsph plot`` or ``parsph movie`` (on one rank: the caller's rank 0)."""
     axis = "xyz".index(args.axis)
-    if args.npix < 1:
-        raise ParsphError(f"--npix {args.npix}: at least one pixel")
+    if not 1 <= args.npix <= MAX_NPIX:  # a frame of 10^5 pixels across is 75 GB
+        raise ParsphError(f"--npix {args.npix}: from 1 to {MAX_NPIX} pixels across")
     if args.command == "movie":
         from parsph.analysis.movie import make_movie
 

@@ -56,6 +56,12 @@ def test_plot_commands(tmp_path):
     p = subprocess.run(PARSPH + ["plot", "energies", str(tmp_path), str(tmp_path)],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode != 0 and "takes one source" in p.stderr
+    # a file type matplotlib cannot write, a frame too large to hold: one line each
+    for args, word in ((["energies", str(tmp_path), "--out", str(tmp_path / "e.txt")],
+                        "a figure is one of"),
+                       (["column", str(snap), "--npix", "100000"], "from 1 to 8192 pixels")):
+        p = subprocess.run(PARSPH + ["plot", *args], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 1 and word in p.stderr and "Traceback" not in p.stderr, p.stderr
 
 
 def test_panels_share_window_and_scale(tmp_path):

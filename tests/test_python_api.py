@@ -166,6 +166,38 @@ def test_load_dimensionless_and_bad_paths(tmp_path):
         parsph.run("sod", ranks=0)
 
 
+def test_mistakes_with_the_objects_are_parsph_errors(tmp_path):
+    """Indexing, membership and arguments a user gets wrong end in a parsph error
+    that says what was expected, not an IndexError or TypeError from inside."""
+    folder = parsph.run(parsph.Scene("sod", TINY_SOD), out=tmp_path / "sod", quiet=True)
+    n = len(folder)
+    assert folder[-n] is folder.snapshots[0] and len(folder[:2]) == 2
+    for i, message in ((n, f"snapshot {n} out of range"), (-n - 1, "out of range"),
+                       ("x", "picked by its number"), (1.5, "picked by its number")):
+        with pytest.raises(parsph.ParsphError, match=message):
+            folder[i]
+    diag, snap, scene = folder.diagnostics, folder[-1], parsph.Scene("box")
+    assert "E_tot" in diag and "nope" not in diag and list(diag) == list(diag.columns)
+    assert "Density" in snap and list(snap) == list(snap.fields) == list(snap.keys())
+    assert "run.t_end" in scene and "run.nope" not in scene and "gravity.G" not in scene
+    with pytest.raises(TypeError, match="not iterable"):
+        list(scene)
+    with pytest.raises(parsph.SceneError, match="'table.key' string"):
+        scene[0]
+    with pytest.raises(parsph.SceneError, match="unknown table \\[nope\\]"):
+        scene.off("nope")
+    with pytest.raises(parsph.SceneError, match="a catalogue name or a TOML file.s path, not a"):
+        parsph.Scene(scene.validate())
+    for path in (None, 5):
+        with pytest.raises(parsph.ParsphError, match="the path of a snapshot or a run folder"):
+            parsph.load(path)
+    for kwargs, message in (({"out": ""}, "the path of the run's folder"),
+                            ({"out": 5}, "the path of the run's folder"),
+                            ({"overwrite": "no"}, "expected True or False")):
+        with pytest.raises(parsph.ParsphError, match=message):
+            parsph.run(parsph.Scene("sod", TINY_SOD), **kwargs)
+
+
 def test_run_on_two_ranks_same_bits(tmp_path, capfd):
     from parsph.parallel.launch import mpirun
 

@@ -9,7 +9,7 @@ import pytest
 from mpi4py import MPI
 
 from parsph.engine import Simulation
-from parsph.errors import ParsphError, RunError
+from parsph.errors import ParsphError, RunError, SceneError
 from parsph.io.run_folder import check_fresh, clear_run, trim_logs
 from parsph.scene import load_scene
 
@@ -149,3 +149,21 @@ def test_arguments_that_would_do_nothing_are_said(tmp_path):
                            cwd=tmp_path)
         assert p.returncode != 0 and word in p.stderr, p.stderr
         assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_a_restart_keeps_its_particles_and_its_own_folder(tmp_path):
+    """--set may not change what the checkpoint fixed ([initial], [domain], [units]: it
+    would be ignored, or change what the numbers mean), and --out may not be another
+    run's folder (the two would mix)."""
+    sod(tmp_path / "a", ["run.max_steps=4", "checkpoint.every_steps=4"]).run()
+    sod(tmp_path / "b", ["run.max_steps=1"]).run()
+    ckpt = tmp_path / "a" / "checkpoint_00000004.h5"
+    for sets in (["initial.n_left=64"], ["domain=off"], ["units.mass=msun"]):
+        with pytest.raises(SceneError, match="cannot change at a restart"):
+            Simulation.from_checkpoint(ckpt, comm=MPI.COMM_SELF, quiet=True, sets=sets)
+    with pytest.raises(RunError, match="already holds another run"):
+        Simulation.from_checkpoint(ckpt, comm=MPI.COMM_SELF, quiet=True,
+                                   out_dir=tmp_path / "b")
+    again = Simulation.from_checkpoint(ckpt, comm=MPI.COMM_SELF, quiet=True,
+                                       out_dir=tmp_path / "a", sets=["run.max_steps=5"])
+    assert again.run().steps == 5

@@ -263,3 +263,12 @@ def test_run_name_plain_names_are_accepted():
         raw = base()
         raw["run"]["name"] = name
         assert build_scene(raw).run.name == name
+
+
+def test_a_table_switched_off_must_exist():
+    """`--set gravty=off` (a typo) switched nothing off and said nothing."""
+    from parsph.scene import load_scene
+
+    with pytest.raises(SceneError, match="unknown table \\[gravty\\]: did you mean 'gravity'"):
+        load_scene("sedov", ["gravty=off"])
+    assert load_scene("evrard", ["gravity=off"]).gravity is None

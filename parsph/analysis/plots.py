@@ -187,6 +187,11 @@ def _radial_reference(ax, kind, scene, t, r):
 
 def _save(fig, plt, out) -> Path:
     out = Path(out)
+    kinds = fig.canvas.get_supported_filetypes()
+    if out.suffix.lstrip(".").lower() not in kinds:
+        plt.close(fig)
+        raise ParsphError(f"cannot write '{out}': a figure is one of "
+                          f"{', '.join('.' + k for k in sorted(kinds))}")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=100)

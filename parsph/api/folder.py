@@ -60,6 +60,13 @@ class TimeSeries:
     def __len__(self) -> int:
         return int(self._table.shape[0])
 
+    def __contains__(self, name: object) -> bool:
+        return name in self.columns
+
+    def __iter__(self) -> Iterator[str]:
+        """The column names (as a mapping's keys; ``len`` counts the rows)."""
+        return iter(self.columns)
+
     def __repr__(self) -> str:
         return f"TimeSeries('{self.path}', {len(self)} rows: {', '.join(self.columns)})"
 
@@ -86,7 +93,16 @@ class RunFolder:
         """Every snapshot of the run (fields are read when first asked for)."""
         return [Snapshot(p) for p in self.files]
 
-    def __getitem__(self, i: int) -> Snapshot:
+    def __getitem__(self, i: int | slice) -> Snapshot | list[Snapshot]:
+        if isinstance(i, slice):
+            return self.snapshots[i]
+        n = len(self.files)
+        if isinstance(i, bool) or not isinstance(i, int):
+            raise ParsphError(f"a snapshot of '{self.path}' is picked by its number (0..{n - 1}"
+                              f", or -1 for the last), not {i!r}")
+        if not -n <= i < n:
+            raise ParsphError(f"snapshot {i} out of range: '{self.path}' has {n}"
+                              + (f" (0..{n - 1})" if n else ""))
         return self.snapshots[i]
 
     def __len__(self) -> int:
@@ -152,6 +168,9 @@ class RunFolder:
 
 def load(path: str | Path) -> Snapshot | RunFolder:
     """A snapshot file as a :class:`Snapshot`, a run folder as a :class:`RunFolder`."""
+    if not isinstance(path, (str, Path)):
+        raise ParsphError(f"load(path): the path of a snapshot or a run folder, not "
+                          f"{type(path).__name__}")
     p = Path(path)
     if p.is_dir():
         return RunFolder(p)

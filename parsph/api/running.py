@@ -36,6 +36,11 @@ def run(scene: Scene | str | Path, ranks: int = 1, out: str | Path | None = None
     scene = scene if isinstance(scene, Scene) else Scene(scene)
     if isinstance(ranks, bool) or not isinstance(ranks, int) or ranks < 1:
         raise ParsphError(f"ranks = {ranks!r}: expected a whole number of ranks, at least 1")
+    for name, flag in (("quiet", quiet), ("overwrite", overwrite), ("prepare", prepare)):
+        if not isinstance(flag, bool):  # overwrite="no" would overwrite
+            raise ParsphError(f"{name} = {flag!r}: expected True or False")
+    if out is not None and (not isinstance(out, (str, Path)) or str(out) == ""):
+        raise ParsphError(f"out = {out!r}: the path of the run's folder")
     out = Path(out) if out is not None else Path("runs") / scene.name
     if not overwrite:  # before a job starts, not in its output
         from parsph.io.run_folder import check_fresh

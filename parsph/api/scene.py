@@ -40,6 +40,9 @@ class Scene:
                  sets: Mapping[str, Any] | None = None) -> None:
         from parsph.scene import read_toml, resolve, scene_description
 
+        if not isinstance(source, (str, Path)):  # a validated scene, a dict, a number
+            raise SceneError(f"Scene(source): a catalogue name or a TOML file's path, not a "
+                             f"{type(source).__name__} (a parsed document: Scene.from_dict)")
         path = resolve(str(source))
         self._doc: dict = {}
         self.description: str = scene_description(path)
@@ -95,11 +98,26 @@ class Scene:
         self.set(key, value)
 
     # ---- reading ---------------------------------------------------------
+    def __contains__(self, key: object) -> bool:
+        """Whether scene[key] has a value (its table is on and names the key)."""
+        try:
+            self[key]
+        except SceneError:
+            return False
+        return True
+
+    def __iter__(self):
+        raise TypeError("a Scene is not iterable: read a value with scene['table.key'], "
+                        "and see scene.toml() for the whole scene")
+
     def __getitem__(self, key: str) -> Any:
         """The value ``table.key`` runs with (the default where the file has none)."""
         from parsph.scene import ALL_TABLES
         from parsph.scene.validate import nearest
 
+        if not isinstance(key, str):
+            raise SceneError(f"{key!r}: a scene's value is read by a 'table.key' string, e.g. "
+                             "scene['run.t_end']")
         table, dot, name = key.partition(".")
         if not dot:
             raise SceneError(f"'{key}': expected table.key, e.g. 'run.t_end'")

@@ -146,6 +146,13 @@ class Snapshot:
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and (name in self.fields or ALIASES.get(name) in self.fields)
 
+    def __iter__(self):
+        """The dataset names, as ``keys()`` (``snap.n`` counts the particles)."""
+        return iter(self.fields)
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
     def keys(self) -> tuple[str, ...]:
         """The dataset names (as ``fields``)."""
         return self.fields

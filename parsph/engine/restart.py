@@ -7,10 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from parsph.errors import RunError
+from parsph.errors import RunError, SceneError
+from parsph.io.run_folder import check_fresh
 from parsph.parallel import Domain
 from parsph.particles import ParticleStore
 
+#: tables a restart's --set may not change: the particles come from the checkpoint
+FIXED_AT_RESTART = ("initial", "domain", "units")
 #: fields of a block-step run that a checkpoint of a global-step run lacks
 BLOCK_STATE = {"tick_begin", "tick_end", "divv", "curlv", "wgrav", "rho_drift", "h_drift",
                "omega_drift", "zeta_drift"}
@@ -30,6 +33,19 @@ def restore(cls, path, comm=None, out_dir=None, sets=None, quiet: bool = False):
     from parsph.io.checkpoint import read_checkpoint
     from parsph.scene import apply_overrides, build_scene
 
+    fixed = [item for item in sets or [] if item.split("=", 1)[0].split(".")[0].strip()
+             in FIXED_AT_RESTART]
+    if fixed:
+        raise SceneError(f"--set {fixed[0]!r}: [initial], [domain] and [units] cannot change "
+                         "at a restart (the particles, their box and the meaning of their "
+                         "numbers come from the checkpoint)")
+    home = Path(path).resolve().parent
+    if out_dir is not None and Path(out_dir).resolve() != home:
+        try:
+            check_fresh(Path(out_dir))
+        except RunError:  # another run's folder: the two runs would mix
+            raise RunError(f"'{out_dir}' already holds another run: a restart continues in "
+                           f"its checkpoint's folder ({home}) or in a new one") from None
     dom = Domain(comm)
     # collective: an unreadable or damaged file ends every rank with the same line
     # (rank r reads slab r, so damage may show on some ranks only)

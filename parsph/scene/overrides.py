@@ -41,6 +41,12 @@ def set_key(raw: dict, lhs: str, value: Any, where: str) -> None:
     if "." not in lhs:
         if value != "off":
             raise SceneError(f"{where}: expected table.key=value or table=off")
+        from parsph.scene.tables import TABLES  # plug-in effects add theirs at import
+        from parsph.scene.validate import nearest
+
+        known = tuple(TABLES) + ("initial",)
+        if lhs not in known:  # a typo would switch nothing off, silently
+            raise SceneError(f"{where}: unknown table [{lhs}]: {nearest(lhs, known)}")
         raw.pop(lhs, None)
         return
     table, key = lhs.split(".", 1)
