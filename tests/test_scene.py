@@ -272,3 +272,12 @@ def test_a_table_switched_off_must_exist():
     with pytest.raises(SceneError, match="unknown table \\[gravty\\]: did you mean 'gravity'"):
         load_scene("sedov", ["gravty=off"])
     assert load_scene("evrard", ["gravity=off"]).gravity is None
+
+
+def test_a_runs_scene_json_given_as_a_scene_says_how_to_read_it(tmp_path):
+    from parsph.scene import load_scene
+
+    path = tmp_path / "scene.json"
+    path.write_text('{"run": {"name": "x"}}\n')
+    with pytest.raises(SceneError, match="invalid TOML.*parsph.load\\(FOLDER\\).scene"):
+        load_scene(str(path))

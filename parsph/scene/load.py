@@ -64,7 +64,9 @@ def read_toml(path: Path) -> dict:
     try:
         return parse_toml(read_text(path), str(path))
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: invalid TOML: {exc}") from None
+        hint = ("; a run's scene.json is read by parsph.load(FOLDER).scene, and "
+                "'parsph run --restart' continues a run" if path.suffix == ".json" else "")
+        raise SceneError(f"{path}: invalid TOML: {exc}{hint}") from None
 
 
 def load_scene(name_or_path: str | None, sets: list[str] | None = None) -> Scene:
