@@ -172,6 +172,7 @@ def test_mistakes_with_the_objects_are_parsph_errors(tmp_path):
     folder = parsph.run(parsph.Scene("sod", TINY_SOD), out=tmp_path / "sod", quiet=True)
     n = len(folder)
     assert folder[-n] is folder.snapshots[0] and len(folder[:2]) == 2
+    assert folder[np.int64(1)] is folder.snapshots[1]
     for i, message in ((n, f"snapshot {n} out of range"), (-n - 1, "out of range"),
                        ("x", "picked by its number"), (1.5, "picked by its number")):
         with pytest.raises(parsph.ParsphError, match=message):

@@ -3,6 +3,7 @@ a time series with units, the scene as run and how the run ended."""
 from __future__ import annotations
 
 import json
+import operator
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterator
@@ -97,13 +98,17 @@ class RunFolder:
         if isinstance(i, slice):
             return self.snapshots[i]
         n = len(self.files)
-        if isinstance(i, bool) or not isinstance(i, int):
+        try:  # an int or a numpy integer (np.argmin of the times, say); a bool is not one
+            k = None if isinstance(i, bool) else operator.index(i)
+        except TypeError:
+            k = None
+        if k is None:
             raise ParsphError(f"a snapshot of '{self.path}' is picked by its number (0..{n - 1}"
                               f", or -1 for the last), not {i!r}")
-        if not -n <= i < n:
-            raise ParsphError(f"snapshot {i} out of range: '{self.path}' has {n}"
+        if not -n <= k < n:
+            raise ParsphError(f"snapshot {k} out of range: '{self.path}' has {n}"
                               + (f" (0..{n - 1})" if n else ""))
-        return self.snapshots[i]
+        return self.snapshots[k]
 
     def __len__(self) -> int:
         return len(self.files)
