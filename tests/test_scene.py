@@ -281,3 +281,12 @@ def test_a_runs_scene_json_given_as_a_scene_says_how_to_read_it(tmp_path):
     path.write_text('{"run": {"name": "x"}}\n')
     with pytest.raises(SceneError, match="invalid TOML.*parsph.load\\(FOLDER\\).scene"):
         load_scene(str(path))
+
+
+def test_a_kind_changed_alone_says_how_to_start_the_table_afresh():
+    from parsph.scene import load_scene
+
+    with pytest.raises(SceneError, match="unknown key 'jitter' in \\[initial\\].*"
+                                         "--set initial=off --set initial.kind=plummer"):
+        load_scene("box", ["initial.kind=plummer"])
+    assert load_scene("box", ["initial=off", "initial.kind=plummer"]).initial_kind == "plummer"

@@ -33,7 +33,15 @@ def build_scene(raw: dict) -> Scene:
     if not isinstance(kind, str) or kind not in GENERATORS:
         raise SceneError(f"initial.kind = {kind!r}: allowed one of "
                          + ", ".join(repr(k) for k in sorted(GENERATORS)))
-    ic_params = build_params("initial", GENERATORS[kind].Params, initial, skip=("kind",))
+    try:
+        ic_params = build_params("initial", GENERATORS[kind].Params, initial, skip=("kind",))
+    except SceneError as exc:
+        if not str(exc).startswith("unknown key"):
+            raise
+        # a kind changed alone keeps the keys of the kind before it
+        raise SceneError(f"{exc} (those of initial.kind = '{kind}'; to change the kind, "
+                         f"start the table afresh: --set initial=off --set "
+                         f"initial.kind={kind} ...)") from None
     scene = Scene(run=tables.get("run", RunParams()), domain=tables.get("domain", DomainParams()),
                   initial_kind=kind, initial=ic_params,
                   integrator=tables.get("integrator", IntegratorParams()),
