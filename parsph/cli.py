@@ -240,7 +240,7 @@ def _dispatch(args, comm) -> int:
         sim = Simulation.from_checkpoint(args.restart, comm=comm, out_dir=args.out,
                                          sets=args.set, quiet=args.quiet)
         rp = sim.scene.run
-        if sim.t >= rp.t_end * (1 - 1e-12) or (rp.max_steps and sim.step_count >= rp.max_steps):
+        if not sim.more_steps():
             raise ParsphError(f"the checkpoint is at step {sim.step_count}, t = {sim.t:.6g}: "
                               f"run.t_end = {rp.t_end:.6g} and run.max_steps = {rp.max_steps} "
                               "leave no step to run (raise them with --set)")

@@ -116,6 +116,7 @@ class ParticleStore:
     def permute(self, order: np.ndarray) -> None:
         """Reorder every field by the permutation ``order`` (into new arrays). np.take
         along the rows, not ``arr[order]``: numpy's fancy indexing of an (n, 3) array is
-        4x slower (64,000 particles, 16 fields: 1.1 ms against 3.1)."""
+        4x slower (the box's 16 fields at 64,000: 2.4-2.8 ms against 5.0-5.8, one
+        machine state; docs/performance.md, 2026-12-22)."""
         for name, arr in self._arrays.items():
             self._arrays[name] = np.take(arr, order, axis=0)

@@ -263,7 +263,8 @@ class Simulation(ClockFace):
         return RunResult(self.clock.step_count, self.clock.t, wall, rate,
                          list(self.clock.dt_history), stopped)
 
-    def _more_steps(self) -> bool:
+    def more_steps(self) -> bool:
+        """Whether run.t_end and run.max_steps leave a step to run."""
         rp, clock = self.scene.run, self.clock
         return clock.t < rp.t_end * (1 - 1e-12) and not (rp.max_steps and
                                                          clock.step_count >= rp.max_steps)
@@ -288,7 +289,7 @@ class Simulation(ClockFace):
     def _advance(self, caught: list) -> tuple[int, str]:
         """The step loop, stopping at a checkpoint once ``caught`` holds a signal."""
         n_updates = 0
-        while self._more_steps():
+        while self.more_steps():
             step_t0 = time.perf_counter()
             self.step()
             n_updates += self.last_updates
